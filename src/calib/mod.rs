@@ -1,0 +1,1 @@
+//! The `calib` stage (see ARCHITECTURE.md).

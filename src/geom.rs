@@ -1,0 +1,1 @@
+//! 2D shapes shared by meshes, colliders and the grasp search.

@@ -1,0 +1,1 @@
+//! The `grasp` stage (see ARCHITECTURE.md).

@@ -1,0 +1,1 @@
+//! The `scenario` stage (see ARCHITECTURE.md).
