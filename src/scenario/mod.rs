@@ -1,1 +1,623 @@
-//! The `scenario` stage (see ARCHITECTURE.md).
+//! The scenario file: which cell, which cameras, which frame models, how many trials, what counts
+//! as success. Every key is documented in docs/scenario.md; unknown keys are errors.
+//!
+//! A scenario is read in two stages (as ripgrep reads its flags): the TOML is deserialised into
+//! the typed sections below, whose field names carry the file's units (`_mm`, `_deg`, `_um`),
+//! then [`Scenario::load`] validates them and loads the frame models it names. Stages that need
+//! SI units convert with the accessor methods (`..._m()`, `..._rad()`).
+
+pub mod error;
+pub mod frame_model;
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+pub use error::{InputError, Location};
+pub use frame_model::FrameModel;
+use error::{SourceText, read_text};
+
+/// The scenario that `celltwin` runs when it is given none.
+pub const DEFAULT_SCENARIO: &str = include_str!("../../scenarios/default.toml");
+/// The path the embedded default scenario's frame names resolve against.
+pub const ASSETS_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/assets");
+
+/// Which cell the scenario describes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CellKind {
+    /// Seed 000: the 4-axis right-angle gantry with a 4-nozzle suction head.
+    Gantry,
+    /// Seed 001: the UR5 with an eye-in-hand camera tracking parts on the conveyor.
+    Ur5,
+}
+
+/// The whole scenario file, as written (units in the field names).
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioFile {
+    /// A short name for reports.
+    pub name: String,
+    /// Which cell.
+    pub cell: CellKind,
+    /// The seed every random draw derives from.
+    pub seed: u64,
+    /// Number of trials.
+    pub trials: u32,
+    /// Frame models: names of files in `assets/frames/` (without `.toml`) or paths relative to the
+    /// scenario file. Trials cycle through them.
+    pub frames: Vec<String>,
+    /// Where the frame lies in the pallet's pocket.
+    #[serde(default)]
+    pub placement: Placement,
+    /// The two cameras of seed 000.
+    #[serde(default)]
+    pub cameras: Cameras,
+    /// The ring lights and the surfaces' reflectance.
+    #[serde(default)]
+    pub light: Light,
+    /// Renderer quality settings.
+    #[serde(default)]
+    pub render: RenderSettings,
+    /// The cell's layout: stations and heights.
+    #[serde(default)]
+    pub layout: Layout,
+    /// The conveyor belt.
+    #[serde(default)]
+    pub conveyor: Conveyor,
+    /// The in-process pallet.
+    #[serde(default)]
+    pub pallet: Pallet,
+    /// The 4-axis right-angle gantry.
+    #[serde(default)]
+    pub gantry: Gantry,
+    /// The 4-nozzle suction head.
+    #[serde(default)]
+    pub suction: Suction,
+    /// The UR5 arm (seed 001).
+    #[serde(default)]
+    pub ur5: Ur5,
+    /// What the trials must reach.
+    #[serde(default)]
+    pub acceptance: Acceptance,
+}
+
+/// Placement randomisation of a frame in the pallet's pocket (uniform within the play, plus an
+/// optional "misplaced" tail for failure studies).
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Placement {
+    /// Offset play, ± mm along each pallet axis.
+    pub offset_mm: f64,
+    /// Rotation play, ± degrees.
+    pub angle_deg: f64,
+    /// Fraction of trials (0–1) drawn from the wider "misplaced" tail instead.
+    pub misplaced_fraction: f64,
+    /// Offset play of a misplaced frame, ± mm.
+    pub misplaced_offset_mm: f64,
+    /// Rotation play of a misplaced frame, ± degrees.
+    pub misplaced_angle_deg: f64,
+}
+
+impl Default for Placement {
+    fn default() -> Self {
+        Placement { offset_mm: 3.0, angle_deg: 5.0, misplaced_fraction: 0.0, misplaced_offset_mm: 6.0, misplaced_angle_deg: 20.0 }
+    }
+}
+
+/// Where a camera is mounted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Mount {
+    /// On a fixed bracket; `position_mm` is in the cell frame.
+    Fixed,
+    /// On the robot's tool; `position_mm` is relative to the TCP.
+    Tool,
+}
+
+/// A monochrome camera as specified on its data sheet, plus the imperfections the twin adds.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraSpec {
+    /// `[width, height]` in pixels.
+    pub resolution_px: [u32; 2],
+    /// Pixel pitch, µm (square pixels).
+    pub pixel_pitch_um: f64,
+    /// Lens focal length, mm.
+    pub focal_length_mm: f64,
+    /// Distance from the lens to the frame's top face when imaging it, mm.
+    pub working_distance_mm: f64,
+    /// Mounting.
+    pub mount: Mount,
+    /// Camera centre: cell frame for a fixed camera (z is ignored: the working distance sets the
+    /// height), TCP frame for a tool camera. mm.
+    #[serde(default)]
+    pub position_mm: [f64; 3],
+    /// Rotation of the image's u axis from the cell's +x about the (downward) optical axis, degrees.
+    #[serde(default)]
+    pub yaw_deg: f64,
+    /// Gaussian sensor noise, standard deviation in grey levels (0–255).
+    #[serde(default)]
+    pub noise_sigma: f64,
+    /// Radial distortion coefficients (Brown model, normalised image coordinates).
+    #[serde(default)]
+    pub k1: f64,
+    /// Second radial distortion coefficient.
+    #[serde(default)]
+    pub k2: f64,
+    /// Exposure × gain: scales the rendered radiance before quantisation.
+    #[serde(default = "one")]
+    pub gain: f64,
+    /// Gaussian defocus blur, σ in pixels (0 = sharp).
+    #[serde(default)]
+    pub defocus_px: f64,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+impl CameraSpec {
+    /// Focal length in pixels.
+    pub fn focal_px(&self) -> f64 {
+        self.focal_length_mm * 1e3 / self.pixel_pitch_um
+    }
+
+    /// Size of one pixel on the object plane at the working distance, mm per pixel.
+    pub fn mm_per_px(&self) -> f64 {
+        self.working_distance_mm / self.focal_px()
+    }
+}
+
+/// The online and offline cameras.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Cameras {
+    /// The offline camera (seed 000 Tables 1–2: 2592×1944, 2.2 µm, 12 mm lens) over the
+    /// changeover station, which sees the whole frame.
+    pub offline: CameraSpec,
+    /// The online camera on the gantry's tool (720×540, 6.9 µm, 50 mm lens).
+    pub online: CameraSpec,
+}
+
+impl Default for Cameras {
+    fn default() -> Self {
+        Cameras {
+            offline: CameraSpec {
+                resolution_px: [2592, 1944],
+                pixel_pitch_um: 2.2,
+                focal_length_mm: 12.0,
+                // 0.08436 mm/px as calibrated in seed 000 Table 8.
+                working_distance_mm: 460.15,
+                mount: Mount::Fixed,
+                position_mm: [-400.0, 0.0, 0.0],
+                yaw_deg: 0.0,
+                noise_sigma: 3.0,
+                k1: 0.0,
+                k2: 0.0,
+                gain: 1.0,
+                defocus_px: 0.0,
+            },
+            online: CameraSpec {
+                resolution_px: [720, 540],
+                pixel_pitch_um: 6.9,
+                focal_length_mm: 50.0,
+                // 0.245 mm/px as calibrated in seed 000 Section 5.3.2.
+                working_distance_mm: 1775.4,
+                mount: Mount::Tool,
+                position_mm: [0.0, 60.0, 0.0],
+                yaw_deg: 0.0,
+                noise_sigma: 3.0,
+                k1: 0.0,
+                k2: 0.0,
+                gain: 1.0,
+                defocus_px: 0.0,
+            },
+        }
+    }
+}
+
+/// Ring lights around the lenses and the reflectance of the surfaces they light.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Light {
+    /// Ring-light intensity; 1 lights a white diffuse surface under the lens to full scale.
+    pub ring_intensity: f64,
+    /// Ring-light radius around the optical axis, mm (Wordop HDR-74: 37 mm).
+    pub ring_radius_mm: f64,
+    /// Uniform ambient light, as a fraction of full scale on a white surface.
+    pub ambient: f64,
+    /// Diffuse reflectance (albedo, 0–1) of the frame's machined metal.
+    pub frame_albedo: f64,
+    /// Albedo of the pallet.
+    pub pallet_albedo: f64,
+    /// Albedo of the belt and the background.
+    pub belt_albedo: f64,
+}
+
+impl Default for Light {
+    fn default() -> Self {
+        Light { ring_intensity: 1.0, ring_radius_mm: 37.0, ambient: 0.05, frame_albedo: 0.8, pallet_albedo: 0.3, belt_albedo: 0.12 }
+    }
+}
+
+/// Renderer quality settings.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RenderSettings {
+    /// MSAA samples per pixel: 1 or 4.
+    pub msaa: u32,
+    /// Supersampling factor per axis (1 = none): the frame is rendered this many times larger
+    /// and box-filtered down.
+    pub supersample: u32,
+}
+
+impl Default for RenderSettings {
+    fn default() -> Self {
+        RenderSettings { msaa: 4, supersample: 1 }
+    }
+}
+
+/// Stations of the cell, in the cell frame (x along the conveyor, z up, mm).
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Layout {
+    /// The loading station: where the stopper holds a pallet (pallet centre, x/y).
+    pub loading_station_mm: [f64; 2],
+    /// The place station P3 (assembly fixture centre, x/y).
+    pub place_station_mm: [f64; 2],
+    /// Height of the conveyor's belt surface above the cell floor.
+    pub belt_height_mm: f64,
+    /// Height of the place fixture's surface.
+    pub fixture_height_mm: f64,
+}
+
+impl Default for Layout {
+    fn default() -> Self {
+        Layout { loading_station_mm: [600.0, 0.0], place_station_mm: [600.0, 500.0], belt_height_mm: 0.0, fixture_height_mm: 0.0 }
+    }
+}
+
+/// The conveyor belt.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Conveyor {
+    /// Belt surface speed, mm/s (0–100).
+    pub speed_mm_s: f64,
+    /// Direction of travel in the cell's x/y plane, degrees from +x.
+    pub direction_deg: f64,
+    /// Belt width, mm.
+    pub width_mm: f64,
+    /// Belt length, mm.
+    pub length_mm: f64,
+}
+
+impl Default for Conveyor {
+    fn default() -> Self {
+        Conveyor { speed_mm_s: 40.0, direction_deg: 0.0, width_mm: 200.0, length_mm: 1600.0 }
+    }
+}
+
+/// The in-process pallet: a carrier with a shallow pocket.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Pallet {
+    /// Outer `[length, width, height]`, mm.
+    pub size_mm: [f64; 3],
+    /// Pocket `[length, width]`, mm (frame size plus play).
+    pub pocket_mm: [f64; 2],
+    /// Pocket depth, mm.
+    pub pocket_depth_mm: f64,
+    /// Pallet mass, kg.
+    pub mass_kg: f64,
+}
+
+impl Default for Pallet {
+    fn default() -> Self {
+        Pallet { size_mm: [180.0, 110.0, 12.0], pocket_mm: [152.0, 78.0], pocket_depth_mm: 1.0, mass_kg: 0.4 }
+    }
+}
+
+/// The 4-axis right-angle gantry (seed 000 Section 3.2).
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Gantry {
+    /// X travel `[min, max]`, mm.
+    pub travel_x_mm: [f64; 2],
+    /// Y travel, mm.
+    pub travel_y_mm: [f64; 2],
+    /// Z travel, mm (0 at the top; the head descends with z).
+    pub travel_z_mm: [f64; 2],
+    /// R travel, degrees.
+    pub travel_r_deg: [f64; 2],
+    /// Linear speed limit per axis, mm/s.
+    pub max_speed_mm_s: f64,
+    /// Linear acceleration limit per axis, mm/s².
+    pub max_accel_mm_s2: f64,
+    /// Rotary speed limit, deg/s.
+    pub max_speed_deg_s: f64,
+    /// Rotary acceleration limit, deg/s².
+    pub max_accel_deg_s2: f64,
+    /// Repeatability, ± mm (seed 000: ±0.1 mm).
+    pub repeatability_mm: f64,
+    /// Where the online camera takes its picture of a pallet at the loading station: TCP x/y, mm.
+    pub photo_position_mm: [f64; 2],
+}
+
+impl Default for Gantry {
+    fn default() -> Self {
+        Gantry {
+            travel_x_mm: [0.0, 1200.0],
+            travel_y_mm: [-1200.0, 1500.0],
+            travel_z_mm: [0.0, 200.0],
+            travel_r_deg: [-180.0, 180.0],
+            max_speed_mm_s: 1000.0,
+            max_accel_mm_s2: 5000.0,
+            max_speed_deg_s: 360.0,
+            max_accel_deg_s2: 1800.0,
+            repeatability_mm: 0.1,
+            photo_position_mm: [600.0, -60.0],
+        }
+    }
+}
+
+/// The suction head: four equal circular nozzles in a square.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Suction {
+    /// Distance between adjacent nozzles (the square's side), mm.
+    pub pitch_mm: f64,
+    /// Nozzle cup radius, mm.
+    pub nozzle_radius_mm: f64,
+    /// Offset L of the nozzle square's centre from the TCP (seed 000 eqs. 16–17), mm.
+    pub tcp_offset_mm: f64,
+    /// Vacuum: pressure difference across a sealed cup, kPa.
+    pub vacuum_kpa: f64,
+    /// The grip holds while the holding force exceeds the required force times this factor.
+    pub safety_factor: f64,
+    /// Rotation range of the suction cups relative to the R axis, ± degrees (seed 000's failure:
+    /// a workpiece rotated beyond it cannot be gripped square).
+    pub adjust_range_deg: f64,
+}
+
+impl Default for Suction {
+    fn default() -> Self {
+        Suction { pitch_mm: 36.0, nozzle_radius_mm: 4.0, tcp_offset_mm: 0.0, vacuum_kpa: 60.0, safety_factor: 2.0, adjust_range_deg: 15.0 }
+    }
+}
+
+/// The UR5 arm of seed 001.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Ur5 {
+    /// Whether the cell has the arm.
+    pub enabled: bool,
+    /// Base position in the cell frame, mm.
+    pub base_mm: [f64; 3],
+    /// Base rotation about z, degrees.
+    pub base_yaw_deg: f64,
+}
+
+impl Default for Ur5 {
+    fn default() -> Self {
+        Ur5 { enabled: false, base_mm: [1000.0, 350.0, 0.0], base_yaw_deg: 180.0 }
+    }
+}
+
+/// Thresholds a run must reach; the run exits 1 otherwise.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Acceptance {
+    /// Minimum success rate, 0–1.
+    pub min_success_rate: f64,
+    /// A placement counts as a success within this error in x and in y, mm.
+    pub place_tolerance_mm: f64,
+    /// ... and within this angle error, degrees.
+    pub place_tolerance_deg: f64,
+    /// Maximum place error over the successful trials, mm.
+    pub max_place_error_mm: f64,
+    /// Maximum angle error over the successful trials, degrees.
+    pub max_place_error_deg: f64,
+}
+
+impl Default for Acceptance {
+    fn default() -> Self {
+        Acceptance { min_success_rate: 0.99, place_tolerance_mm: 1.5, place_tolerance_deg: 0.5, max_place_error_mm: 0.5, max_place_error_deg: 0.2 }
+    }
+}
+
+/// A validated scenario with its frame models loaded.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    /// The file (or `<default>` for the embedded scenario).
+    pub source: PathBuf,
+    /// The sections as written.
+    pub spec: ScenarioFile,
+    /// The frame models, in the order of `spec.frames`.
+    pub frames: Vec<FrameModel>,
+}
+
+impl Scenario {
+    /// Read, validate and load a scenario file and the frame models it names.
+    pub fn load(path: &Path) -> Result<Scenario, InputError> {
+        let text = read_text(path)?;
+        let base = path.parent().unwrap_or(Path::new("."));
+        Self::parse(path, &text, base)
+    }
+
+    /// The embedded default scenario, with frame models from the crate's `assets/`.
+    pub fn default_embedded() -> Result<Scenario, InputError> {
+        Self::parse(Path::new("<default scenario>"), DEFAULT_SCENARIO, Path::new(ASSETS_DIR))
+    }
+
+    /// Parse and validate scenario text. Frame paths resolve against `base_dir`; bare names
+    /// resolve to `assets/frames/NAME.toml` (next to `base_dir`, or the crate's own assets).
+    pub fn parse(path: &Path, text: &str, base_dir: &Path) -> Result<Scenario, InputError> {
+        let src = SourceText { path, text };
+        let spec: ScenarioFile = src.parse()?;
+        validate(&src, &spec)?;
+        let mut frames = Vec::with_capacity(spec.frames.len());
+        for name in &spec.frames {
+            frames.push(FrameModel::load(&resolve_frame(name, base_dir))?);
+        }
+        Ok(Scenario { source: path.to_path_buf(), spec, frames })
+    }
+}
+
+/// Where a frame entry of a scenario points.
+pub fn resolve_frame(name: &str, base_dir: &Path) -> PathBuf {
+    let as_path = Path::new(name);
+    if name.ends_with(".toml") || name.ends_with(".dxf") || as_path.components().count() > 1 {
+        return base_dir.join(as_path);
+    }
+    let candidates = [
+        base_dir.join("frames").join(format!("{name}.toml")),
+        base_dir.join("../assets/frames").join(format!("{name}.toml")),
+        Path::new(ASSETS_DIR).join("frames").join(format!("{name}.toml")),
+    ];
+    candidates.iter().find(|p| p.exists()).cloned().unwrap_or_else(|| candidates[2].clone())
+}
+
+fn check_range(src: &SourceText, field: &str, value: f64, lo: f64, hi: f64) -> Result<(), InputError> {
+    if value.is_finite() && value >= lo && value <= hi {
+        Ok(())
+    } else {
+        Err(src.invalid(field, format!("{value} is out of range"), format!("a number in [{lo}, {hi}]")))
+    }
+}
+
+fn check_positive(src: &SourceText, field: &str, value: f64) -> Result<(), InputError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(src.invalid(field, format!("{value} is not positive"), "a finite number > 0"))
+    }
+}
+
+fn check_travel(src: &SourceText, field: &str, t: [f64; 2]) -> Result<(), InputError> {
+    if t[0].is_finite() && t[1].is_finite() && t[0] < t[1] {
+        Ok(())
+    } else {
+        Err(src.invalid(field, format!("[{}, {}] is not an interval", t[0], t[1]), "[min, max] with min < max"))
+    }
+}
+
+fn validate_camera(src: &SourceText, name: &str, c: &CameraSpec) -> Result<(), InputError> {
+    let f = |k: &str| format!("cameras.{name}.{k}");
+    for (i, &n) in c.resolution_px.iter().enumerate() {
+        if !(16..=16384).contains(&n) {
+            return Err(src.invalid(f("resolution_px"), format!("{} = {n} pixels", ["width", "height"][i]), "between 16 and 16384 pixels"));
+        }
+    }
+    check_positive(src, &f("pixel_pitch_um"), c.pixel_pitch_um)?;
+    check_positive(src, &f("focal_length_mm"), c.focal_length_mm)?;
+    check_positive(src, &f("working_distance_mm"), c.working_distance_mm)?;
+    check_range(src, &f("noise_sigma"), c.noise_sigma, 0.0, 64.0)?;
+    check_range(src, &f("k1"), c.k1, -1.0, 1.0)?;
+    check_range(src, &f("k2"), c.k2, -1.0, 1.0)?;
+    check_range(src, &f("gain"), c.gain, 0.01, 100.0)?;
+    check_range(src, &f("defocus_px"), c.defocus_px, 0.0, 20.0)?;
+    if !c.position_mm.iter().chain([&c.yaw_deg]).all(|v| v.is_finite()) {
+        return Err(src.invalid(f("position_mm"), "a coordinate is not finite", "finite numbers"));
+    }
+    Ok(())
+}
+
+fn validate(src: &SourceText, s: &ScenarioFile) -> Result<(), InputError> {
+    if s.name.trim().is_empty() {
+        return Err(src.invalid("name", "the name is empty", "a short scenario name"));
+    }
+    if s.frames.is_empty() {
+        return Err(src.invalid("frames", "no frame model is named", "at least one frame model"));
+    }
+    if s.trials == 0 || s.trials > 10_000_000 {
+        return Err(src.invalid("trials", format!("{} trials", s.trials), "between 1 and 10000000"));
+    }
+    let p = &s.placement;
+    check_range(src, "placement.offset_mm", p.offset_mm, 0.0, 100.0)?;
+    check_range(src, "placement.angle_deg", p.angle_deg, 0.0, 180.0)?;
+    check_range(src, "placement.misplaced_fraction", p.misplaced_fraction, 0.0, 1.0)?;
+    check_range(src, "placement.misplaced_offset_mm", p.misplaced_offset_mm, 0.0, 100.0)?;
+    check_range(src, "placement.misplaced_angle_deg", p.misplaced_angle_deg, 0.0, 180.0)?;
+    validate_camera(src, "offline", &s.cameras.offline)?;
+    validate_camera(src, "online", &s.cameras.online)?;
+    let l = &s.light;
+    check_range(src, "light.ring_intensity", l.ring_intensity, 0.0, 100.0)?;
+    check_range(src, "light.ring_radius_mm", l.ring_radius_mm, 0.0, 1000.0)?;
+    check_range(src, "light.ambient", l.ambient, 0.0, 10.0)?;
+    check_range(src, "light.frame_albedo", l.frame_albedo, 0.0, 1.0)?;
+    check_range(src, "light.pallet_albedo", l.pallet_albedo, 0.0, 1.0)?;
+    check_range(src, "light.belt_albedo", l.belt_albedo, 0.0, 1.0)?;
+    if ![1, 4].contains(&s.render.msaa) {
+        return Err(src.invalid("render.msaa", format!("{} samples", s.render.msaa), "1 or 4"));
+    }
+    if !(1..=4).contains(&s.render.supersample) {
+        return Err(src.invalid("render.supersample", format!("{}", s.render.supersample), "1, 2, 3 or 4"));
+    }
+    check_range(src, "conveyor.speed_mm_s", s.conveyor.speed_mm_s, 0.0, 100.0)?;
+    check_range(src, "conveyor.direction_deg", s.conveyor.direction_deg, -360.0, 360.0)?;
+    check_positive(src, "conveyor.width_mm", s.conveyor.width_mm)?;
+    check_positive(src, "conveyor.length_mm", s.conveyor.length_mm)?;
+    for (i, v) in s.pallet.size_mm.iter().enumerate() {
+        check_positive(src, &format!("pallet.size_mm[{i}]"), *v)?;
+    }
+    for (i, v) in s.pallet.pocket_mm.iter().enumerate() {
+        check_positive(src, &format!("pallet.pocket_mm[{i}]"), *v)?;
+        if *v >= s.pallet.size_mm[i] {
+            return Err(src.invalid(format!("pallet.pocket_mm[{i}]"), "the pocket is not smaller than the pallet", format!("less than pallet.size_mm[{i}] = {}", s.pallet.size_mm[i])));
+        }
+    }
+    check_range(src, "pallet.pocket_depth_mm", s.pallet.pocket_depth_mm, 0.0, s.pallet.size_mm[2])?;
+    check_positive(src, "pallet.mass_kg", s.pallet.mass_kg)?;
+    let g = &s.gantry;
+    check_travel(src, "gantry.travel_x_mm", g.travel_x_mm)?;
+    check_travel(src, "gantry.travel_y_mm", g.travel_y_mm)?;
+    check_travel(src, "gantry.travel_z_mm", g.travel_z_mm)?;
+    check_travel(src, "gantry.travel_r_deg", g.travel_r_deg)?;
+    check_positive(src, "gantry.max_speed_mm_s", g.max_speed_mm_s)?;
+    check_positive(src, "gantry.max_accel_mm_s2", g.max_accel_mm_s2)?;
+    check_positive(src, "gantry.max_speed_deg_s", g.max_speed_deg_s)?;
+    check_positive(src, "gantry.max_accel_deg_s2", g.max_accel_deg_s2)?;
+    check_range(src, "gantry.repeatability_mm", g.repeatability_mm, 0.0, 10.0)?;
+    let u = &s.suction;
+    check_positive(src, "suction.pitch_mm", u.pitch_mm)?;
+    check_positive(src, "suction.nozzle_radius_mm", u.nozzle_radius_mm)?;
+    if 2.0 * u.nozzle_radius_mm >= u.pitch_mm {
+        return Err(src.invalid("suction.nozzle_radius_mm", "neighbouring nozzles overlap", format!("less than half the pitch ({} mm)", u.pitch_mm / 2.0)));
+    }
+    check_range(src, "suction.tcp_offset_mm", u.tcp_offset_mm, -1000.0, 1000.0)?;
+    check_range(src, "suction.vacuum_kpa", u.vacuum_kpa, 0.0, 101.325)?;
+    check_range(src, "suction.safety_factor", u.safety_factor, 1.0, 100.0)?;
+    check_range(src, "suction.adjust_range_deg", u.adjust_range_deg, 0.0, 180.0)?;
+    let a = &s.acceptance;
+    check_range(src, "acceptance.min_success_rate", a.min_success_rate, 0.0, 1.0)?;
+    check_positive(src, "acceptance.place_tolerance_mm", a.place_tolerance_mm)?;
+    check_positive(src, "acceptance.place_tolerance_deg", a.place_tolerance_deg)?;
+    check_positive(src, "acceptance.max_place_error_mm", a.max_place_error_mm)?;
+    check_positive(src, "acceptance.max_place_error_deg", a.max_place_error_deg)?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_embedded_default_and_shipped_frames_load() {
+        let s = Scenario::default_embedded().unwrap();
+        assert_eq!(s.frames.len(), 1);
+        assert!((s.spec.cameras.offline.mm_per_px() - 0.08436).abs() < 1e-5);
+        assert!((s.spec.cameras.online.mm_per_px() - 0.245).abs() < 1e-4);
+        for name in ["frame-a", "frame-b", "frame-c", "frame-d"] {
+            let m = FrameModel::load(&resolve_frame(name, Path::new(ASSETS_DIR))).unwrap();
+            assert!(m.mass_kg() > 0.005 && m.mass_kg() < 0.05, "{name}: {} kg", m.mass_kg());
+        }
+    }
+
+    #[test]
+    fn an_unknown_key_is_an_error_with_its_line() {
+        let text = DEFAULT_SCENARIO.replace("noise_sigma = 3.0\n\n[cameras.online]", "noise_sigmaa = 3.0\n\n[cameras.online]");
+        let e = Scenario::parse(Path::new("s.toml"), &text, Path::new(ASSETS_DIR)).unwrap_err().to_string();
+        assert!(e.contains("noise_sigmaa") && e.starts_with("s.toml:"), "{e}");
+    }
+}

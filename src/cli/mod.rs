@@ -1,0 +1,42 @@
+//! The command line: argument parsing and the glue that calls the library. Each subcommand lives
+//! in its own file; this module only dispatches.
+//!
+//! Exit codes: 0 ok, 1 acceptance thresholds not met, 2 bad input or internal error.
+
+mod check;
+
+use clap::{Parser, Subcommand};
+
+/// Exit code for bad input or an internal error.
+pub const EXIT_ERROR: i32 = 2;
+
+/// celltwin: validate a phone-frame model in a simulated vision-guided pick cell.
+#[derive(Debug, Parser)]
+#[command(name = "celltwin", version, about, long_about = None)]
+pub struct Cli {
+    /// What to do; with none, the default embedded scenario runs.
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Validate a frame model or a scenario file; exit 0 if it is good, 2 with the problem if not.
+    Check(check::CheckArgs),
+}
+
+/// Run the command line; returns the process exit code.
+pub fn run(cli: Cli) -> anyhow::Result<i32> {
+    match cli.command {
+        None => default_run(),
+        Some(Command::Check(args)) => check::run(&args),
+    }
+}
+
+/// What `celltwin` does with no arguments.
+fn default_run() -> anyhow::Result<i32> {
+    let scenario = celltwin::scenario::Scenario::default_embedded()?;
+    println!("default scenario `{}`: {} cell, {} trials of {}", scenario.spec.name, format!("{:?}", scenario.spec.cell).to_lowercase(), scenario.spec.trials, scenario.spec.frames.join(", "));
+    Ok(0)
+}

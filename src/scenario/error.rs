@@ -1,0 +1,131 @@
+//! Errors for input files, with the file, the line and the field they concern.
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use toml::de::{DeTable, DeValue};
+
+/// Where in an input file a problem is.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Location {
+    /// The file.
+    pub path: PathBuf,
+    /// 1-based line, when known.
+    pub line: Option<usize>,
+}
+
+impl fmt::Display for Location {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.line {
+            Some(line) => write!(f, "{}:{line}", self.path.display()),
+            None => write!(f, "{}", self.path.display()),
+        }
+    }
+}
+
+/// A bad scenario or frame-model file.
+#[derive(Debug, thiserror::Error)]
+pub enum InputError {
+    /// The file could not be read.
+    #[error("{}: cannot read the file: {error}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The OS error.
+        error: std::io::Error,
+    },
+    /// The file is not valid TOML, has an unknown key, or a value of the wrong type.
+    #[error("{at}: {message}")]
+    Syntax {
+        /// Where.
+        at: Location,
+        /// What the parser said.
+        message: String,
+    },
+    /// A value is well-formed but not acceptable.
+    #[error("{at}: field `{field}`: {problem}; expected {expected}")]
+    Invalid {
+        /// Where.
+        at: Location,
+        /// The dotted path of the field, e.g. `holes[2].radius_mm`.
+        field: String,
+        /// What is wrong.
+        problem: String,
+        /// What would be acceptable.
+        expected: String,
+    },
+}
+
+/// The text of an input file, kept to turn byte offsets and field paths into line numbers.
+pub struct SourceText<'a> {
+    /// The file.
+    pub path: &'a Path,
+    /// Its contents.
+    pub text: &'a str,
+}
+
+impl SourceText<'_> {
+    /// 1-based line of a byte offset.
+    pub fn line_of_offset(&self, offset: usize) -> usize {
+        self.text[..offset.min(self.text.len())].bytes().filter(|&b| b == b'\n').count() + 1
+    }
+
+    /// Deserialise the whole file into `T`, turning the parser's error into an [`InputError`].
+    pub fn parse<T: serde::de::DeserializeOwned>(&self) -> Result<T, InputError> {
+        toml::from_str(self.text).map_err(|e| InputError::Syntax {
+            at: Location { path: self.path.to_path_buf(), line: e.span().map(|s| self.line_of_offset(s.start)) },
+            message: e.message().trim().to_string(),
+        })
+    }
+
+    /// The line where the field at a dotted path (`a.b[2].c`) is written, or the deepest parent
+    /// that is written, when the field itself was left to its default.
+    pub fn line_of_field(&self, field: &str) -> Option<usize> {
+        let doc = DeTable::parse(self.text).ok()?;
+        let mut table = doc.get_ref();
+        let mut best = None;
+        let mut value: Option<&DeValue> = None;
+        for part in field.split('.') {
+            let (key, index) = match part.split_once('[') {
+                Some((k, rest)) => (k, rest.trim_end_matches(']').parse::<usize>().ok()),
+                None => (part, None),
+            };
+            if let Some(v) = value {
+                match v {
+                    DeValue::Table(t) => table = t,
+                    _ => break,
+                }
+            }
+            let Some((k, v)) = table.iter().find(|(k, _)| k.get_ref().as_ref() == key) else { break };
+            best = Some(self.line_of_offset(k.span().start));
+            let mut v = v;
+            if let Some(i) = index {
+                match v.get_ref() {
+                    DeValue::Array(items) if i < items.len() => {
+                        v = &items[i];
+                        best = Some(self.line_of_offset(v.span().start));
+                    }
+                    _ => break,
+                }
+            }
+            value = Some(v.get_ref());
+        }
+        best
+    }
+
+    /// An [`InputError::Invalid`] for `field`, located at its line.
+    pub fn invalid(&self, field: impl Into<String>, problem: impl Into<String>, expected: impl Into<String>) -> InputError {
+        let field = field.into();
+        InputError::Invalid {
+            at: Location { path: self.path.to_path_buf(), line: self.line_of_field(&field) },
+            field,
+            problem: problem.into(),
+            expected: expected.into(),
+        }
+    }
+}
+
+/// Read a file into a string.
+pub fn read_text(path: &Path) -> Result<String, InputError> {
+    std::fs::read_to_string(path).map_err(|error| InputError::Io { path: path.to_path_buf(), error })
+}
