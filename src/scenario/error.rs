@@ -72,10 +72,24 @@ impl SourceText<'_> {
 
     /// Deserialise the whole file into `T`, turning the parser's error into an [`InputError`].
     pub fn parse<T: serde::de::DeserializeOwned>(&self) -> Result<T, InputError> {
-        toml::from_str(self.text).map_err(|e| InputError::Syntax {
-            at: Location { path: self.path.to_path_buf(), line: e.span().map(|s| self.line_of_offset(s.start)) },
-            message: e.message().trim().to_string(),
+        toml::from_str(self.text).map_err(|e| {
+            let message = e.message().trim().to_string();
+            let line = e.span().map(|s| self.unknown_key_line(&message, s.start).unwrap_or_else(|| self.line_of_offset(s.start)));
+            InputError::Syntax { at: Location { path: self.path.to_path_buf(), line }, message }
         })
+    }
+
+    /// For an "unknown field `key`" error whose span covers a whole table (as for tagged enums),
+    /// the line within that table where `key` is written.
+    fn unknown_key_line(&self, message: &str, table_start: usize) -> Option<usize> {
+        let key = message.strip_prefix("unknown field `")?.split('`').next()?;
+        let first = self.line_of_offset(table_start);
+        self.text
+            .lines()
+            .enumerate()
+            .skip(first - 1)
+            .find(|(_, l)| l.trim_start().strip_prefix(key).is_some_and(|rest| rest.trim_start().starts_with('=')))
+            .map(|(i, _)| i + 1)
     }
 
     /// The line where the field at a dotted path (`a.b[2].c`) is written, or the deepest parent
