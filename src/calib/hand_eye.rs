@@ -1,0 +1,169 @@
+//! Hand-eye calibration of an eye-in-hand camera (`AX = XB`): the camera's pose on the robot
+//! flange from robot poses (encoders and forward kinematics) and views of a fixed target.
+//!
+//! With `E_i` the flange in the base at station `i` and `C_i` the target in the camera, the target
+//! is fixed in the base: `E_j X C_j = E_k X C_k`, so `A X = X B` with `A = E_j⁻¹ E_k` (robot motion)
+//! and `B = C_j C_k⁻¹` (camera motion). [`park_martin`] solves this in closed form (rotation by
+//! orthogonal Procrustes on the motions' rotation vectors, translation by linear least squares);
+//! [`calibrate_hand_eye`] adds a per-image target pose, the closed form, and a Levenberg–Marquardt
+//! refinement of `X` and the target's pose in the base on the reprojection error of every detection.
+
+use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, Point2, Point3, Translation3, UnitQuaternion, Vector3};
+use serde::Serialize;
+
+use super::error::CalibError;
+use super::lm::{levenberg_marquardt, perturb};
+use super::linalg::{least_squares, nearest_rotation, singular_values};
+use super::target_pose::{estimate_target_pose, reprojection_residuals, reprojection_stats, PinholeIntrinsics};
+
+/// Smallest allowed ratio of the second to the first singular value of the rotation-axis
+/// correlation: below it every motion turns about (nearly) the same axis.
+const MIN_AXIS_SPREAD: f64 = 1e-2;
+
+/// One calibration station: where the robot's flange was and where the target's points were seen.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HandEyeStation {
+    /// The flange (tool0) frame in the robot base frame, from the encoders, metres.
+    pub flange_in_base: Isometry3<f64>,
+    /// Detected target points, pixels, in the order of the target's point list.
+    pub target_px: Vec<Point2<f64>>,
+}
+
+/// The result of [`calibrate_hand_eye`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct HandEye {
+    /// `X`: the camera frame in the flange frame, after refinement, metres.
+    pub camera_in_flange: Isometry3<f64>,
+    /// The target frame in the robot base frame, after refinement, metres.
+    pub target_in_base: Isometry3<f64>,
+    /// `X` from the closed form alone (before refinement).
+    pub closed_form_camera_in_flange: Isometry3<f64>,
+    /// RMS reprojection error over all detections after refinement, pixels.
+    pub rms_px: f64,
+    /// Largest reprojection error after refinement, pixels.
+    pub max_px: f64,
+    /// Consistency of the motions with the result (see [`MotionResiduals`]).
+    pub motion_residuals: MotionResiduals,
+}
+
+/// How well `A_i X = X B_i` holds over the motion pairs.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct MotionResiduals {
+    /// RMS rotation angle of `(A X)⁻¹ (X B)`, degrees.
+    pub rotation_rms_deg: f64,
+    /// RMS translation of `(A X)⁻¹ (X B)`, mm.
+    pub translation_rms_mm: f64,
+}
+
+/// Park–Martin closed form of `AX = XB` from station poses: `flange_in_base[i]` (`E_i`) and
+/// `target_in_camera[i]` (`C_i`); every pair of stations gives one motion. Returns `X`, the camera
+/// in the flange. Needs three stations or more whose relative rotations turn about at least two
+/// different axes.
+pub fn park_martin(flange_in_base: &[Isometry3<f64>], target_in_camera: &[Isometry3<f64>]) -> Result<Isometry3<f64>, CalibError> {
+    let motions = relative_motions(flange_in_base, target_in_camera)?;
+    // α_i = R_X β_i for the rotation vectors: R_X = argmax tr(R_Xᵀ Σ α_i β_iᵀ).
+    let corr: Matrix3<f64> = motions.iter().map(|(a, b)| a.rotation.scaled_axis() * b.rotation.scaled_axis().transpose()).sum();
+    let spread = singular_values(&DMatrix::from_iterator(3, 3, corr.iter().copied()));
+    let ratio = if spread[0] > 0.0 { spread[1] / spread[0] } else { 0.0 };
+    if ratio < MIN_AXIS_SPREAD {
+        return Err(CalibError::DegenerateMotions { ratio, min_ratio: MIN_AXIS_SPREAD });
+    }
+    let rx = nearest_rotation(&corr);
+    // (R_A − I) t_X = R_X t_B − t_A, stacked over the motions.
+    let m = motions.len();
+    let mut lhs = DMatrix::zeros(3 * m, 3);
+    let mut rhs = DMatrix::zeros(3 * m, 1);
+    for (i, (a, b)) in motions.iter().enumerate() {
+        lhs.view_mut((3 * i, 0), (3, 3)).copy_from(&(a.rotation.to_rotation_matrix().matrix() - Matrix3::identity()));
+        rhs.view_mut((3 * i, 0), (3, 1)).copy_from(&(rx * b.translation.vector - a.translation.vector));
+    }
+    let (t, _) = least_squares(&lhs, &rhs).ok_or(CalibError::DegenerateMotions { ratio: 0.0, min_ratio: MIN_AXIS_SPREAD })?;
+    Ok(Isometry3::from_parts(Translation3::new(t[0], t[1], t[2]), UnitQuaternion::from_rotation_matrix(&rx)))
+}
+
+/// How well `camera_in_flange` satisfies `A X = X B` for the motions between the given stations.
+pub fn motion_residuals(flange_in_base: &[Isometry3<f64>], target_in_camera: &[Isometry3<f64>], camera_in_flange: &Isometry3<f64>) -> Result<MotionResiduals, CalibError> {
+    let motions = relative_motions(flange_in_base, target_in_camera)?;
+    let (mut rot, mut tr) = (0.0, 0.0);
+    for (a, b) in &motions {
+        let e = (a * camera_in_flange).inverse() * (camera_in_flange * b);
+        rot += e.rotation.angle().powi(2);
+        tr += e.translation.vector.norm_squared();
+    }
+    let m = motions.len() as f64;
+    Ok(MotionResiduals { rotation_rms_deg: (rot / m).sqrt().to_degrees(), translation_rms_mm: (tr / m).sqrt() * 1e3 })
+}
+
+/// Full eye-in-hand calibration: the target's pose in each station's image
+/// ([`estimate_target_pose`]), [`park_martin`], then Levenberg–Marquardt on the camera-in-flange
+/// and target-in-base poses minimising the reprojection error of all detections.
+///
+/// `target_m` are the target's points in its own plane (z = 0), metres.
+pub fn calibrate_hand_eye(intrinsics: &PinholeIntrinsics, target_m: &[Point2<f64>], stations: &[HandEyeStation]) -> Result<HandEye, CalibError> {
+    if stations.len() < 3 {
+        return Err(CalibError::TooFew { what: "hand-eye stations", needed: 3, got: stations.len() });
+    }
+    let flange: Vec<Isometry3<f64>> = stations.iter().map(|s| s.flange_in_base).collect();
+    let views = stations.iter().map(|s| estimate_target_pose(intrinsics, target_m, &s.target_px).map(|p| p.target_in_camera)).collect::<Result<Vec<_>, _>>()?;
+    let x0 = park_martin(&flange, &views)?;
+    let y0 = mean_pose(flange.iter().zip(&views).map(|(e, c)| e * x0 * c));
+
+    let points: Vec<Point3<f64>> = target_m.iter().map(|p| Point3::new(p.x, p.y, 0.0)).collect();
+    let flange_inv: Vec<Isometry3<f64>> = flange.iter().map(|e| e.inverse()).collect();
+    let residual = |d: &DVector<f64>| {
+        let (x, y) = (perturb(&x0, &d.as_slice()[..6]), perturb(&y0, &d.as_slice()[6..]));
+        let x_inv = x.inverse();
+        let per_station: Vec<DVector<f64>> = stations.iter().zip(&flange_inv).map(|(s, ei)| reprojection_residuals(intrinsics, &(x_inv * ei * y), &points, &s.target_px)).collect();
+        DVector::from_iterator(per_station.iter().map(|r| r.len()).sum(), per_station.iter().flat_map(|r| r.iter().copied()))
+    };
+    let delta = levenberg_marquardt(DVector::zeros(12), residual, 1e-7, 30);
+    let x = perturb(&x0, &delta.as_slice()[..6]);
+    let y = perturb(&y0, &delta.as_slice()[6..]);
+
+    let (mut sum, mut max_px) = (0.0, 0.0f64);
+    for (i, (s, ei)) in stations.iter().zip(&flange_inv).enumerate() {
+        let (rms, max) = reprojection_stats(intrinsics, &(x.inverse() * ei * y), &points, &s.target_px, i)?;
+        sum += rms * rms * points.len() as f64;
+        max_px = max_px.max(max);
+    }
+    Ok(HandEye {
+        camera_in_flange: x,
+        target_in_base: y,
+        closed_form_camera_in_flange: x0,
+        rms_px: (sum / (points.len() * stations.len()) as f64).sqrt(),
+        max_px,
+        motion_residuals: motion_residuals(&flange, &views, &x)?,
+    })
+}
+
+/// Relative motions `(A, B)` for every pair of stations `j < k`.
+fn relative_motions(flange_in_base: &[Isometry3<f64>], target_in_camera: &[Isometry3<f64>]) -> Result<Vec<(Isometry3<f64>, Isometry3<f64>)>, CalibError> {
+    if flange_in_base.len() != target_in_camera.len() {
+        return Err(CalibError::LengthMismatch { what: "hand-eye: robot poses against target poses", left: flange_in_base.len(), right: target_in_camera.len() });
+    }
+    let n = flange_in_base.len();
+    if n < 3 {
+        return Err(CalibError::TooFew { what: "hand-eye stations", needed: 3, got: n });
+    }
+    let mut motions = Vec::with_capacity(n * (n - 1) / 2);
+    for j in 0..n {
+        for k in j + 1..n {
+            let a = flange_in_base[j].inverse() * flange_in_base[k];
+            let b = target_in_camera[j] * target_in_camera[k].inverse();
+            motions.push((a, b));
+        }
+    }
+    Ok(motions)
+}
+
+/// Mean of poses: chordal mean of the rotations (the rotation nearest to the summed matrices),
+/// arithmetic mean of the translations.
+fn mean_pose(poses: impl Iterator<Item = Isometry3<f64>>) -> Isometry3<f64> {
+    let (mut t, mut r, mut n) = (Vector3::zeros(), Matrix3::zeros(), 0.0);
+    for p in poses {
+        t += p.translation.vector;
+        r += p.rotation.to_rotation_matrix().matrix();
+        n += 1.0;
+    }
+    Isometry3::from_parts(Translation3::from(t / n), UnitQuaternion::from_rotation_matrix(&nearest_rotation(&r)))
+}
