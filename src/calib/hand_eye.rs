@@ -6,12 +6,17 @@
 //! and `B = C_j C_k⁻¹` (camera motion). [`park_martin`] solves this in closed form (rotation by
 //! orthogonal Procrustes on the motions' rotation vectors, translation by linear least squares);
 //! [`calibrate_hand_eye`] adds a per-image target pose, the closed form, and a Levenberg–Marquardt
-//! refinement of `X` and the target's pose in the base on the reprojection error of every detection.
+//! refinement (a small bundle adjustment): `X`, the target's pose in the base and a correction of
+//! every encoder pose are fitted to all detections, each residual weighted by its expected noise
+//! ([`HandEyeNoise`]). Refining on the reprojection error alone, with the encoder poses taken as
+//! exact, was tried first and came out worse than the closed form (0.02–0.12° against 0.01–0.05°
+//! over 16 simulated runs): 0.01° of encoder noise moves the image more than 0.1 px of corner
+//! noise, and the solver bent `X` to absorb it.
 
 use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, Point2, Point3, Translation3, UnitQuaternion, Vector3};
 use serde::Serialize;
 
-use super::error::CalibError;
+use super::error::{check_values, CalibError};
 use super::lm::{levenberg_marquardt, perturb};
 use super::linalg::{least_squares, nearest_rotation, singular_values};
 use super::target_pose::{estimate_target_pose, reprojection_residuals, reprojection_stats, PinholeIntrinsics};
@@ -29,6 +34,24 @@ pub struct HandEyeStation {
     pub target_px: Vec<Point2<f64>>,
 }
 
+/// Expected measurement noise (one standard deviation), used to weight the refinement.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct HandEyeNoise {
+    /// Corner detection noise per image coordinate, pixels.
+    pub corner_px: f64,
+    /// Encoder pose noise per axis, translation, mm.
+    pub robot_mm: f64,
+    /// Encoder pose noise per axis, rotation, degrees.
+    pub robot_deg: f64,
+}
+
+impl Default for HandEyeNoise {
+    /// 0.1 px, 0.02 mm, 0.01°: a good corner detector and a UR5's repeatability.
+    fn default() -> Self {
+        Self { corner_px: 0.1, robot_mm: 0.02, robot_deg: 0.01 }
+    }
+}
+
 /// The result of [`calibrate_hand_eye`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct HandEye {
@@ -38,7 +61,8 @@ pub struct HandEye {
     pub target_in_base: Isometry3<f64>,
     /// `X` from the closed form alone (before refinement).
     pub closed_form_camera_in_flange: Isometry3<f64>,
-    /// RMS reprojection error over all detections after refinement, pixels.
+    /// RMS reprojection error over all detections after refinement (through the corrected
+    /// encoder poses), pixels.
     pub rms_px: f64,
     /// Largest reprojection error after refinement, pixels.
     pub max_px: f64,
@@ -96,33 +120,47 @@ pub fn motion_residuals(flange_in_base: &[Isometry3<f64>], target_in_camera: &[I
 
 /// Full eye-in-hand calibration: the target's pose in each station's image
 /// ([`estimate_target_pose`]), [`park_martin`], then Levenberg–Marquardt on the camera-in-flange
-/// and target-in-base poses minimising the reprojection error of all detections.
+/// pose, the target-in-base pose and a small correction of each encoder pose, minimising the
+/// reprojection errors over `noise.corner_px` plus the corrections over the encoder noise.
 ///
 /// `target_m` are the target's points in its own plane (z = 0), metres.
-pub fn calibrate_hand_eye(intrinsics: &PinholeIntrinsics, target_m: &[Point2<f64>], stations: &[HandEyeStation]) -> Result<HandEye, CalibError> {
+pub fn calibrate_hand_eye(intrinsics: &PinholeIntrinsics, target_m: &[Point2<f64>], stations: &[HandEyeStation], noise: &HandEyeNoise) -> Result<HandEye, CalibError> {
     if stations.len() < 3 {
         return Err(CalibError::TooFew { what: "hand-eye stations", needed: 3, got: stations.len() });
     }
+    check_values("hand-eye noise (corner px, robot mm, robot deg)", &[noise.corner_px, noise.robot_mm, noise.robot_deg], true)?;
     let flange: Vec<Isometry3<f64>> = stations.iter().map(|s| s.flange_in_base).collect();
     let views = stations.iter().map(|s| estimate_target_pose(intrinsics, target_m, &s.target_px).map(|p| p.target_in_camera)).collect::<Result<Vec<_>, _>>()?;
     let x0 = park_martin(&flange, &views)?;
     let y0 = mean_pose(flange.iter().zip(&views).map(|(e, c)| e * x0 * c));
 
     let points: Vec<Point3<f64>> = target_m.iter().map(|p| Point3::new(p.x, p.y, 0.0)).collect();
-    let flange_inv: Vec<Isometry3<f64>> = flange.iter().map(|e| e.inverse()).collect();
-    let residual = |d: &DVector<f64>| {
-        let (x, y) = (perturb(&x0, &d.as_slice()[..6]), perturb(&y0, &d.as_slice()[6..]));
-        let x_inv = x.inverse();
-        let per_station: Vec<DVector<f64>> = stations.iter().zip(&flange_inv).map(|(s, ei)| reprojection_residuals(intrinsics, &(x_inv * ei * y), &points, &s.target_px)).collect();
-        DVector::from_iterator(per_station.iter().map(|r| r.len()).sum(), per_station.iter().flat_map(|r| r.iter().copied()))
+    let n = stations.len();
+    let prior = [noise.robot_deg.to_radians(), noise.robot_deg.to_radians(), noise.robot_deg.to_radians(), noise.robot_mm * 1e-3, noise.robot_mm * 1e-3, noise.robot_mm * 1e-3];
+    // Parameters: δX (6), δY (6), then δE_i (6 per station); E_i' = E_i·exp(δE_i).
+    let unpack = |d: &DVector<f64>| {
+        let d = d.as_slice();
+        let x = perturb(&x0, &d[..6]);
+        let y = perturb(&y0, &d[6..12]);
+        let flange: Vec<Isometry3<f64>> = flange.iter().enumerate().map(|(i, e)| perturb(e, &d[12 + 6 * i..18 + 6 * i])).collect();
+        (x, y, flange)
     };
-    let delta = levenberg_marquardt(DVector::zeros(12), residual, 1e-7, 30);
-    let x = perturb(&x0, &delta.as_slice()[..6]);
-    let y = perturb(&y0, &delta.as_slice()[6..]);
+    let residual = |d: &DVector<f64>| {
+        let (x, y, flange) = unpack(d);
+        let x_inv = x.inverse();
+        let mut r = Vec::with_capacity(n * (2 * points.len() + 6));
+        for (s, e) in stations.iter().zip(&flange) {
+            r.extend(reprojection_residuals(intrinsics, &(x_inv * e.inverse() * y), &points, &s.target_px).iter().map(|v| v / noise.corner_px));
+        }
+        r.extend(d.as_slice()[12..].iter().enumerate().map(|(k, v)| v / prior[k % 6]));
+        DVector::from_vec(r)
+    };
+    let delta = levenberg_marquardt(DVector::zeros(12 + 6 * n), residual, 1e-8, 30);
+    let (x, y, corrected) = unpack(&delta);
 
     let (mut sum, mut max_px) = (0.0, 0.0f64);
-    for (i, (s, ei)) in stations.iter().zip(&flange_inv).enumerate() {
-        let (rms, max) = reprojection_stats(intrinsics, &(x.inverse() * ei * y), &points, &s.target_px, i)?;
+    for (i, (s, e)) in stations.iter().zip(&corrected).enumerate() {
+        let (rms, max) = reprojection_stats(intrinsics, &(x.inverse() * e.inverse() * y), &points, &s.target_px, i)?;
         sum += rms * rms * points.len() as f64;
         max_px = max_px.max(max);
     }

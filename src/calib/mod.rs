@@ -28,7 +28,7 @@ mod target_pose;
 pub use active::{active_vision_calibration, ActiveCalibration, ActiveStation};
 pub use csv::{parse_pairs_csv, read_pairs_csv, PAIRS_CSV_HEADER};
 pub use error::CalibError;
-pub use hand_eye::{calibrate_hand_eye, motion_residuals, park_martin, HandEye, HandEyeStation, MotionResiduals};
+pub use hand_eye::{calibrate_hand_eye, motion_residuals, park_martin, HandEye, HandEyeNoise, HandEyeStation, MotionResiduals};
 pub use nine_point::{fit_nine_point, DroppedPair, NinePointFit, OutlierRule, PixelToRobot, PointPair};
 pub use pixel::{pixel_scale, rounded_rect_perimeter, PixelScale};
 pub use target_pose::{estimate_target_pose, PinholeIntrinsics, TargetPose};
