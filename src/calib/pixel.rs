@@ -7,7 +7,7 @@
 //! rectangle in the image, and divides the frame's actual perimeter `C_mm` by it. A phone frame has
 //! rounded corners, so its true perimeter is shorter than its bounding rectangle's by
 //! `(8 − 2π)·r` for a corner radius `r` (see [`rounded_rect_perimeter`]); mixing the two biases
-//! `d_p` low by that fraction (about 0.5 % for r = 6 mm on a 150 × 70 mm frame). [`pixel_scale`]
+//! `d_p` low by that fraction (2.3 % for r = 6 mm on a 150 × 72 mm frame). [`pixel_scale`]
 //! therefore takes, per image, a measured pixel length and the physical length *of the same
 //! construction*: either `2(a + b)` in pixels with `2(W + H)` of the frame's nominal bounding box in
 //! mm (the paper's measurement, without its bias), or a contour length in pixels with the true
