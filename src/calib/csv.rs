@@ -14,7 +14,7 @@ const COLUMNS: [&str; 4] = ["u_px", "v_px", "x_mm", "y_mm"];
 /// lines starting with `#` are skipped, cells may be padded with spaces. Errors name the file, the
 /// 1-based line and, for a bad cell, the column.
 pub fn read_pairs_csv(path: &Path) -> Result<Vec<PointPair>, CalibError> {
-    let text = std::fs::read_to_string(path).map_err(|source| CalibError::Io { path: path.to_owned(), source })?;
+    let text = std::fs::read_to_string(path).map_err(|error| CalibError::Io { path: path.to_owned(), error })?;
     parse_pairs_csv(&text, path)
 }
 

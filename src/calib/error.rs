@@ -71,13 +71,14 @@ pub enum CalibError {
         /// Its depth along the optical axis.
         depth_m: f64,
     },
-    /// A file could not be read.
-    #[error("{}: cannot read: {source}", .path.display())]
+    /// A file could not be read. (The cause is part of the message, not a `source()`, so that an
+    /// error chain does not print it twice.)
+    #[error("{}: cannot read: {error}", .path.display())]
     Io {
         /// The file.
         path: PathBuf,
         /// The underlying error.
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// A CSV file's header row is not the expected one.
     #[error("{}:{line}: header is `{found}`; expected `{expected}`", .path.display())]
@@ -115,13 +116,13 @@ pub enum CalibError {
         /// The cell's text.
         value: String,
     },
-    /// A CSV file with a valid header but too few rows, or otherwise unusable data.
-    #[error("{}: {source}", .path.display())]
+    /// A file whose data is unusable as a whole (too few pairs, collinear points).
+    #[error("{}: {problem}", .path.display())]
     InFile {
         /// The file.
         path: PathBuf,
         /// What is wrong with its data.
-        source: Box<CalibError>,
+        problem: Box<CalibError>,
     },
 }
 
