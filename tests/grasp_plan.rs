@@ -1,0 +1,221 @@
+//! Acceptance of the grasp search (issue 5): for every shipped frame model placed at random poses
+//! in an offline image, the plan's four cups lie on material of the TRUE geometry, d_offline is
+//! stable across poses, and a frame without room for the cups is reported as infeasible.
+
+use std::path::Path;
+
+use celltwin::geom::{P2, Shape};
+use celltwin::grasp::{
+    GraspInput, GraspPlan, HoleShape, NozzleSquare, OutlineMeasure, SearchMode, SearchParams, compare_modes, plan_grasp,
+};
+use celltwin::scenario::{ASSETS_DIR, FrameModel};
+use nalgebra::{Rotation2, Vector2};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// Seed 000 Table 8: 0.08436 mm per pixel.
+const PX_PER_M: f64 = 1e3 / 0.08436;
+/// The default nozzle square: pitch 36 mm, cup radius 4 mm.
+const PITCH_M: f64 = 0.036;
+const RADIUS_M: f64 = 0.004;
+/// Chord error of the holes' polygons, m (the vision's sub-pixel contours are far coarser).
+const SAGITTA_M: f64 = 1e-6;
+
+/// Where a frame lies in the image: centre (px) and axis angle.
+#[derive(Clone, Copy)]
+struct Pose {
+    center: P2,
+    theta: f64,
+}
+
+impl Pose {
+    fn random(rng: &mut ChaCha8Rng) -> Pose {
+        Pose {
+            center: P2::new(rng.random_range(900.0..1700.0), rng.random_range(700.0..1250.0)),
+            theta: rng.random_range(-20f64..20.0).to_radians(),
+        }
+    }
+
+    fn to_image(&self, p: P2) -> P2 {
+        self.center + Rotation2::new(self.theta) * (p.coords * PX_PER_M)
+    }
+
+    fn to_frame(&self, q: P2) -> P2 {
+        P2::from(Rotation2::new(-self.theta) * (q - self.center) / PX_PER_M)
+    }
+}
+
+fn square() -> NozzleSquare {
+    NozzleSquare { pitch: PITCH_M * PX_PER_M, radius: RADIUS_M * PX_PER_M }
+}
+
+/// What an ideal offline vision would measure of `model` at `pose`: circles as fitted circles
+/// when `circles_as_circles`, every other hole (and then circles too) as a contour polygon.
+fn measure(model: &FrameModel, pose: Pose, circles_as_circles: bool) -> GraspInput {
+    let (lo, hi) = model.outline.bounding_box();
+    let corners = [P2::new(lo.x, lo.y), P2::new(hi.x, lo.y), P2::new(hi.x, hi.y), P2::new(lo.x, hi.y)].map(|c| pose.to_image(c));
+    let to_image_poly = |s: &Shape| celltwin::geom::Polygon::new(s.to_polygon(SAGITTA_M).points.into_iter().map(|p| pose.to_image(p)).collect());
+    let holes = model
+        .holes
+        .iter()
+        .map(|h| match h {
+            Shape::Circle { center, radius } if circles_as_circles => {
+                HoleShape::Circle { center: pose.to_image(*center), radius: radius * PX_PER_M }
+            }
+            _ => HoleShape::Polygon(to_image_poly(h)),
+        })
+        .collect();
+    GraspInput {
+        outline: OutlineMeasure { center: pose.to_image(P2::origin()), angle_rad: pose.theta, corners, contour: Some(to_image_poly(&model.outline)) },
+        holes,
+    }
+}
+
+fn shipped() -> Vec<FrameModel> {
+    ["frame-a", "frame-b", "frame-c", "frame-d"]
+        .iter()
+        .map(|n| FrameModel::load(&Path::new(ASSETS_DIR).join("frames").join(format!("{n}.toml"))).unwrap())
+        .collect()
+}
+
+/// The smallest distance (m) from any cup's edge to a hole's or the outline's true edge, and
+/// whether every sampled point of every cup lies on material.
+fn true_clearance(model: &FrameModel, pose: Pose, plan: &GraspPlan) -> (f64, bool) {
+    let mut clearance = f64::INFINITY;
+    let mut on_material = true;
+    for &n in &plan.nozzles {
+        let c = pose.to_frame(n);
+        clearance = clearance.min(-model.outline.signed_distance(c) - RADIUS_M);
+        for h in &model.holes {
+            clearance = clearance.min(h.signed_distance(c) - RADIUS_M);
+        }
+        for ring in 0..=8 {
+            for k in 0..64 {
+                let a = std::f64::consts::TAU * k as f64 / 64.0;
+                let p = c + Vector2::new(a.cos(), a.sin()) * (RADIUS_M * ring as f64 / 8.0);
+                on_material &= model.is_material(p);
+            }
+        }
+    }
+    (clearance, on_material)
+}
+
+#[test]
+fn every_shipped_frame_gets_four_cups_on_material_at_random_poses() {
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    for model in shipped() {
+        for i in 0..6 {
+            let pose = Pose::random(&mut rng);
+            let input = measure(&model, pose, i % 2 == 0);
+            let both = compare_modes(&input, &square(), &SearchParams::new(SearchMode::MaxClearance, &square())).unwrap();
+            for plan in [&both.paper, &both.max_clearance] {
+                assert!(plan.feasible && plan.overlap_area == 0.0, "{} {:?}: S = {} px²", model.name, plan.mode, plan.overlap_area);
+                let (clearance, on_material) = true_clearance(&model, pose, plan);
+                // The measured polygons are inscribed in the true holes: a cup that touches one
+                // may reach into the true hole by at most the chord error.
+                assert!(clearance >= -SAGITTA_M, "{} {:?}: true clearance {:.4} mm", model.name, plan.mode, clearance * 1e3);
+                assert!(on_material, "{} {:?}: a cup leaves the material", model.name, plan.mode);
+                assert!((clearance - plan.clearance / PX_PER_M).abs() < 2.0 * SAGITTA_M, "{}: reported clearance", model.name);
+            }
+            assert!(both.max_clearance.clearance >= both.paper.clearance - 1e-9, "{}: max-clearance worse than the paper", model.name);
+            if i == 0 {
+                for p in [&both.paper, &both.max_clearance] {
+                    eprintln!(
+                        "{} {:?}: S = {} px², clearance {:.3} mm, {} nodes, offset {:.2} mm, gamma {:.2}°",
+                        model.name, p.mode, p.overlap_area, p.clearance / PX_PER_M * 1e3, p.nodes_searched,
+                        p.offset / PX_PER_M * 1e3, p.gamma.to_degrees()
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn d_offline_is_stable_within_half_a_pixel_over_sixteen_noisy_poses() {
+    let mut rng = ChaCha8Rng::seed_from_u64(12);
+    for model in shipped() {
+        for mode in [SearchMode::Paper, SearchMode::MaxClearance] {
+            let d: Vec<f64> = (0..16)
+                .map(|i| {
+                    let mut input = measure(&model, Pose::random(&mut rng), i % 2 == 1);
+                    // The vision's error on the frame's centre and angle.
+                    input.outline.center += Vector2::new(rng.random_range(-0.1..0.1), rng.random_range(-0.1..0.1));
+                    input.outline.angle_rad += rng.random_range(-0.01f64..0.01).to_radians();
+                    plan_grasp(&input, &square(), &SearchParams::new(mode, &square())).unwrap().d_offline
+                })
+                .collect();
+            let spread = d.iter().cloned().fold(f64::NEG_INFINITY, f64::max) - d.iter().cloned().fold(f64::INFINITY, f64::min);
+            eprintln!("{} {mode:?}: d_offline {:.2} px, spread {spread:.3} px", model.name, d[0]);
+            assert!(spread <= 0.5, "{} {mode:?}: d_offline spread {spread} px", model.name);
+        }
+    }
+}
+
+#[test]
+fn vartheta_and_d_offline_locate_the_grasp_from_the_lower_right_corner() {
+    let model = &shipped()[0];
+    let pose = Pose { center: P2::new(1296.0, 972.0), theta: 10f64.to_radians() };
+    let plan = plan_grasp(&measure(model, pose, true), &square(), &SearchParams::new(SearchMode::MaxClearance, &square())).unwrap();
+    let (_, hi) = model.outline.bounding_box();
+    let p4 = pose.to_image(hi);
+    let back = p4 - Vector2::new(plan.vartheta.cos(), plan.vartheta.sin()) * plan.d_offline;
+    assert!((back - plan.center).norm() < 1e-9, "p4 − d·(cos ϑ, sin ϑ) is O_j");
+    let centre = P2::from(plan.nozzles.iter().fold(Vector2::zeros(), |s, n| s + n.coords) / 4.0);
+    assert!((centre - plan.center).norm() < 1e-9, "O_j is the nozzles' centre");
+}
+
+/// A frame whose middle is a dense grid of small holes: no cup of 8 mm fits between them.
+const SIEVE: &str = r#"
+name = "sieve"
+thickness_mm = 1.5
+[outline]
+kind = "rounded_rect"
+length_mm = 145.0
+width_mm = 70.0
+corner_radius_mm = 6.0
+"#;
+
+#[test]
+fn a_frame_without_room_for_the_cups_is_infeasible_with_its_least_overlap_node() {
+    let mut text = SIEVE.to_string();
+    for i in -10..=10 {
+        for j in -6..=6 {
+            text += &format!("[[holes]]\nkind = \"circle\"\ncenter_mm = [{}, {}]\nradius_mm = 1.5\n", 5.0 * i as f64, 5.0 * j as f64);
+        }
+    }
+    let model = FrameModel::parse(Path::new("sieve.toml"), &text).unwrap();
+    let pose = Pose { center: P2::new(1200.0, 900.0), theta: 5f64.to_radians() };
+    let input = measure(&model, pose, true);
+    let sq = square();
+    let both = compare_modes(&input, &sq, &SearchParams::new(SearchMode::Paper, &sq)).unwrap();
+    let centred = {
+        let mut params = SearchParams::new(SearchMode::Paper, &sq);
+        params.max_translation = 0.0;
+        params.max_rotation_rad = 0.0;
+        plan_grasp(&input, &sq, &params).unwrap()
+    };
+    assert_eq!(centred.nodes_searched, 1);
+    for plan in [&both.paper, &both.max_clearance] {
+        assert!(!plan.feasible && plan.overlap_area > 0.0, "{:?}", plan.mode);
+        assert!(plan.clearance < 0.0);
+        assert!(plan.overlap_area <= centred.overlap_area, "the best node is no worse than the centre");
+        assert!(plan.nodes_searched > 1000, "{:?}: the whole lattice is searched, not {}", plan.mode, plan.nodes_searched);
+    }
+}
+
+#[test]
+fn bad_input_is_an_error_not_a_panic() {
+    let model = &shipped()[0];
+    let mut input = measure(model, Pose { center: P2::new(1000.0, 900.0), theta: 0.0 }, true);
+    let sq = square();
+    let params = SearchParams::new(SearchMode::MaxClearance, &sq);
+    let wide = NozzleSquare { pitch: sq.pitch, radius: sq.pitch };
+    assert!(plan_grasp(&input, &wide, &params).unwrap_err().to_string().contains("square"));
+    let mut fine = params;
+    fine.omega = 1e-9;
+    assert!(plan_grasp(&input, &sq, &fine).unwrap_err().to_string().contains("params"));
+    input.holes.push(HoleShape::Circle { center: P2::new(f64::NAN, 0.0), radius: 3.0 });
+    let e = plan_grasp(&input, &sq, &params).unwrap_err().to_string();
+    assert!(e.contains(&format!("holes[{}]", input.holes.len() - 1)), "{e}");
+}
