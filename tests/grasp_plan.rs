@@ -36,11 +36,11 @@ impl Pose {
         }
     }
 
-    fn to_image(&self, p: P2) -> P2 {
+    fn image_of(&self, p: P2) -> P2 {
         self.center + Rotation2::new(self.theta) * (p.coords * PX_PER_M)
     }
 
-    fn to_frame(&self, q: P2) -> P2 {
+    fn frame_of(&self, q: P2) -> P2 {
         P2::from(Rotation2::new(-self.theta) * (q - self.center) / PX_PER_M)
     }
 }
@@ -53,20 +53,20 @@ fn square() -> NozzleSquare {
 /// when `circles_as_circles`, every other hole (and then circles too) as a contour polygon.
 fn measure(model: &FrameModel, pose: Pose, circles_as_circles: bool) -> GraspInput {
     let (lo, hi) = model.outline.bounding_box();
-    let corners = [P2::new(lo.x, lo.y), P2::new(hi.x, lo.y), P2::new(hi.x, hi.y), P2::new(lo.x, hi.y)].map(|c| pose.to_image(c));
-    let to_image_poly = |s: &Shape| celltwin::geom::Polygon::new(s.to_polygon(SAGITTA_M).points.into_iter().map(|p| pose.to_image(p)).collect());
+    let corners = [P2::new(lo.x, lo.y), P2::new(hi.x, lo.y), P2::new(hi.x, hi.y), P2::new(lo.x, hi.y)].map(|c| pose.image_of(c));
+    let to_image_poly = |s: &Shape| celltwin::geom::Polygon::new(s.to_polygon(SAGITTA_M).points.into_iter().map(|p| pose.image_of(p)).collect());
     let holes = model
         .holes
         .iter()
         .map(|h| match h {
             Shape::Circle { center, radius } if circles_as_circles => {
-                HoleShape::Circle { center: pose.to_image(*center), radius: radius * PX_PER_M }
+                HoleShape::Circle { center: pose.image_of(*center), radius: radius * PX_PER_M }
             }
             _ => HoleShape::Polygon(to_image_poly(h)),
         })
         .collect();
     GraspInput {
-        outline: OutlineMeasure { center: pose.to_image(P2::origin()), angle_rad: pose.theta, corners, contour: Some(to_image_poly(&model.outline)) },
+        outline: OutlineMeasure { center: pose.image_of(P2::origin()), angle_rad: pose.theta, corners, contour: Some(to_image_poly(&model.outline)) },
         holes,
     }
 }
@@ -84,7 +84,7 @@ fn true_clearance(model: &FrameModel, pose: Pose, plan: &GraspPlan) -> (f64, boo
     let mut clearance = f64::INFINITY;
     let mut on_material = true;
     for &n in &plan.nozzles {
-        let c = pose.to_frame(n);
+        let c = pose.frame_of(n);
         clearance = clearance.min(-model.outline.signed_distance(c) - RADIUS_M);
         for h in &model.holes {
             clearance = clearance.min(h.signed_distance(c) - RADIUS_M);
@@ -158,7 +158,7 @@ fn vartheta_and_d_offline_locate_the_grasp_from_the_lower_right_corner() {
     let pose = Pose { center: P2::new(1296.0, 972.0), theta: 10f64.to_radians() };
     let plan = plan_grasp(&measure(model, pose, true), &square(), &SearchParams::new(SearchMode::MaxClearance, &square())).unwrap();
     let (_, hi) = model.outline.bounding_box();
-    let p4 = pose.to_image(hi);
+    let p4 = pose.image_of(hi);
     let back = p4 - Vector2::new(plan.vartheta.cos(), plan.vartheta.sin()) * plan.d_offline;
     assert!((back - plan.center).norm() < 1e-9, "p4 − d·(cos ϑ, sin ϑ) is O_j");
     let centre = P2::from(plan.nozzles.iter().fold(Vector2::zeros(), |s, n| s + n.coords) / 4.0);

@@ -321,10 +321,10 @@ pub(super) fn validate(input: &GraspInput, square: &NozzleSquare, params: &Searc
     if rectangle(&o.corners).area() <= 0.0 {
         return bad("outline.corners", "the corners enclose no area");
     }
-    if let Some(c) = &o.contour {
-        if c.points.len() < 3 || !c.points.iter().all(finite) || c.area() == 0.0 {
-            return bad("outline.contour", "not a polygon with at least 3 finite vertices and an area");
-        }
+    if let Some(c) = &o.contour
+        && (c.points.len() < 3 || !c.points.iter().all(finite) || c.area() == 0.0)
+    {
+        return bad("outline.contour", "not a polygon with at least 3 finite vertices and an area");
     }
     for (i, h) in input.holes.iter().enumerate() {
         let ok = match h {

@@ -70,8 +70,12 @@ pub struct FrameModel {
 }
 
 impl FrameModel {
-    /// Read and validate a frame-model file.
+    /// Read and validate a frame-model file: TOML, or a DXF drawing (by its extension, with
+    /// the default [`DxfOptions`](super::dxf::DxfOptions)).
     pub fn load(path: &Path) -> Result<FrameModel, InputError> {
+        if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("dxf")) {
+            return super::dxf::load(path, &super::dxf::DxfOptions::default());
+        }
         let text = read_text(path)?;
         Self::parse(path, &text)
     }
@@ -246,7 +250,7 @@ fn build(src: &SourceText, raw: RawFrameModel) -> Result<FrameModel, InputError>
 
 /// Every hole lies inside the outline with at least `min_web` of material to the edge and to
 /// every other hole.
-fn check_webs(src: &SourceText, outline: &Shape, holes: &[Shape], min_web: f64) -> Result<(), InputError> {
+pub(super) fn check_webs(src: &SourceText, outline: &Shape, holes: &[Shape], min_web: f64) -> Result<(), InputError> {
     let outline_poly = outline.to_polygon(CHECK_SAGITTA_M);
     let polys: Vec<Polygon> = holes.iter().map(|h| h.to_polygon(CHECK_SAGITTA_M)).collect();
     let boxes: Vec<(P2, P2)> = polys.iter().map(Polygon::bounding_box).collect();

@@ -6,6 +6,7 @@
 //! then [`Scenario::load`] validates them and loads the frame models it names. Stages that need
 //! SI units convert with the accessor methods (`..._m()`, `..._rad()`).
 
+pub mod dxf;
 pub mod error;
 pub mod frame_model;
 
