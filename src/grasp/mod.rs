@@ -14,6 +14,7 @@
 //!   from every hole edge and from the outline's edge, nearest the centre among equals.
 
 pub mod area;
+mod indexed;
 mod search;
 
 use crate::geom::{P2, Polygon};
@@ -131,7 +132,7 @@ pub struct GraspPlan {
     /// Smallest distance from a cup's edge to a hole's edge or the outline's edge (negative
     /// when a cup overlaps).
     pub clearance: f64,
-    /// Placements evaluated.
+    /// Distinct placements (search nodes) visited.
     pub nodes_searched: usize,
     /// Whether S = 0: otherwise this is the least-S node found.
     pub feasible: bool,

@@ -6,6 +6,7 @@ use std::f64::consts::{FRAC_1_SQRT_2, PI};
 use nalgebra::{Rotation2, Vector2};
 
 use super::area::{circle_circle_area, circle_polygon_area};
+use super::indexed::IndexedPolygon;
 use super::{GraspError, GraspInput, GraspPlan, HoleShape, NozzleSquare, SearchMode, SearchParams};
 use crate::geom::{P2, Polygon};
 
@@ -13,6 +14,9 @@ use crate::geom::{P2, Polygon};
 /// search order, the one nearer the centre, wins): about the offline vision's measurement error,
 /// so that noise does not flip the choice between near-equal placements.
 const CLEARANCE_TIE: f64 = 0.01;
+/// A cup whose clearance is at least minus this fraction of its radius touches at most: its
+/// overlap S is rounding (far below [`area_tolerance`]).
+const CONTACT: f64 = 1e-9;
 /// At most this many lattice nodes (rotations × translations) in one search.
 const MAX_NODES: f64 = 4.0e6;
 
@@ -28,7 +32,7 @@ struct Hole {
 #[derive(Debug, Clone)]
 enum HoleKind {
     Circle(f64),
-    Polygon(Polygon),
+    Polygon(IndexedPolygon),
 }
 
 impl Hole {
@@ -39,7 +43,13 @@ impl Hole {
         }
         match &self.kind {
             HoleKind::Circle(radius) => circle_circle_area(c, r, self.center, *radius),
-            HoleKind::Polygon(p) => circle_polygon_area(c, r, p),
+            HoleKind::Polygon(p) => {
+                let inside = p.contains(c);
+                if p.distance(c, r) >= r {
+                    return if inside { PI * r * r } else { 0.0 };
+                }
+                circle_polygon_area(c, r, &p.polygon)
+            }
         }
     }
 
@@ -53,8 +63,7 @@ impl Hole {
                 if d - self.reach >= enough {
                     return d - self.reach;
                 }
-                let b = p.boundary_distance(c);
-                if p.contains(c) { -b } else { b }
+                if p.contains(c) { -p.distance(c, f64::INFINITY) } else { p.distance(c, enough) }
             }
         }
     }
@@ -64,7 +73,7 @@ impl Hole {
 #[derive(Debug, Clone)]
 pub(super) struct Scene {
     holes: Vec<Hole>,
-    outline: Polygon,
+    outline: IndexedPolygon,
     square: NozzleSquare,
     /// Frame centre and axis angle in the image, to map results back.
     center: P2,
@@ -90,14 +99,14 @@ impl Scene {
                     let (lo, hi) = poly.bounding_box();
                     let center = P2::from((lo.coords + hi.coords) / 2.0);
                     let reach = poly.points.iter().map(|q| (q - center).norm()).fold(0.0, f64::max);
-                    Hole { kind: HoleKind::Polygon(poly), center, reach }
+                    Hole { kind: HoleKind::Polygon(IndexedPolygon::new(poly)), center, reach }
                 }
             })
             .collect();
-        let outline = match &o.contour {
+        let outline = IndexedPolygon::new(match &o.contour {
             Some(c) => local_poly(c),
             None => rectangle(&o.corners.map(|c| local(&c))),
-        };
+        });
         let p4 = *o.corners.iter().max_by(|a, b| local(a).coords.sum().total_cmp(&local(b).coords.sum())).unwrap_or(&o.center);
         Scene { holes, outline, square: *square, center: o.center, theta: o.angle_rad, p4 }
     }
@@ -126,8 +135,8 @@ impl Scene {
         cups.iter()
             .map(|&c| {
                 let holes: f64 = self.holes.iter().map(|h| h.overlap(c, r)).sum();
-                let on_outline = self.outline.contains(c) && self.outline.boundary_distance(c) >= r;
-                let outside = if on_outline { 0.0 } else { PI * r * r - circle_polygon_area(c, r, &self.outline) };
+                let on_outline = self.outline.contains(c) && self.outline.distance(c, r) >= r;
+                let outside = if on_outline { 0.0 } else { PI * r * r - circle_polygon_area(c, r, &self.outline.polygon) };
                 holes + outside
             })
             .sum()
@@ -140,8 +149,8 @@ impl Scene {
         let r = self.square.radius;
         let mut best = f64::INFINITY;
         for &c in cups {
-            let edge = self.outline.boundary_distance(c);
-            best = best.min(if self.outline.contains(c) { edge } else { -edge } - r);
+            let edge = if self.outline.contains(c) { self.outline.distance(c, best + r) } else { -self.outline.distance(c, f64::INFINITY) };
+            best = best.min(edge - r);
             for h in &self.holes {
                 best = best.min(h.distance(c, best + r) - r);
                 if best < floor {
@@ -220,20 +229,26 @@ fn lattice<'a>(scene: &'a Scene, params: &SearchParams) -> impl Iterator<Item = 
         .filter(|(_, _, cups)| constraints_hold(cups))
 }
 
-/// Seed 000's search: the first lattice node with S = 0, else the least-S node.
+/// Seed 000's search: the first lattice node with S = 0, else the least-S node. S = 0 is
+/// tested as "no cup reaches into a hole or past the outline" (clearance ≥ 0, up to
+/// [`CONTACT`]), which is the same predicate found with distances alone; the exact areas are
+/// computed only when no node has S = 0.
 pub(super) fn paper(full: &Scene, params: &SearchParams) -> GraspPlan {
     let scene = full.cropped(params, 0.0);
-    let tolerance = area_tolerance(&scene.square);
-    let mut best = (f64::INFINITY, 0.0, 0.0);
+    let contact = -CONTACT * scene.square.radius;
     let mut nodes = 0;
     for (t, g, cups) in lattice(&scene, params) {
         nodes += 1;
+        if scene.clearance(&cups, contact) >= contact {
+            return scene.plan(SearchMode::Paper, full, t, g, nodes);
+        }
+    }
+    // The same nodes again (not counted twice), now for their areas.
+    let mut best = (f64::INFINITY, 0.0, 0.0);
+    for (t, g, cups) in lattice(&scene, params) {
         let s = scene.overlap(&cups);
         if s < best.0 {
             best = (s, t, g);
-        }
-        if s <= tolerance {
-            break;
         }
     }
     scene.plan(SearchMode::Paper, full, best.1, best.2, nodes)
@@ -252,7 +267,7 @@ pub(super) fn max_clearance(full: &Scene, params: &SearchParams) -> GraspPlan {
     let mut nodes = 0;
     for (t, g, cups) in lattice(&scene, params) {
         nodes += 1;
-        let floor = best.map_or(0.0, |b| b.0 + tie);
+        let floor = best.map_or(-CONTACT * scene.square.radius, |b| b.0 + tie);
         let c = score(&cups, floor);
         if c >= floor && best.is_none_or(|b| c > b.0 + tie) {
             best = Some((c, t, g));
@@ -264,7 +279,7 @@ pub(super) fn max_clearance(full: &Scene, params: &SearchParams) -> GraspPlan {
     let Some((mut c, mut t, mut g)) = best else {
         let mut plan = paper(full, params);
         plan.mode = SearchMode::MaxClearance;
-        plan.nodes_searched += nodes;
+        plan.nodes_searched = nodes;
         return plan;
     };
     // Below the lattice's spacing: the score at a node of the constrained domain, if at least
