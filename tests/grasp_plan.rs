@@ -21,10 +21,7 @@ fn true_clearance(model: &FrameModel, pose: Pose, plan: &GraspPlan) -> (f64, boo
     let mut on_material = true;
     for &n in &plan.nozzles {
         let c = pose.frame_of(n);
-        clearance = clearance.min(-model.outline.signed_distance(c) - RADIUS_M);
-        for h in &model.holes {
-            clearance = clearance.min(h.signed_distance(c) - RADIUS_M);
-        }
+        clearance = clearance.min(cup_clearance(model, c));
         for ring in 0..=8 {
             for k in 0..64 {
                 let a = std::f64::consts::TAU * k as f64 / 64.0;
@@ -34,6 +31,11 @@ fn true_clearance(model: &FrameModel, pose: Pose, plan: &GraspPlan) -> (f64, boo
         }
     }
     (clearance, on_material)
+}
+
+/// Distance (m) from the edge of a cup centred at frame-local `c` to the nearest true edge.
+fn cup_clearance(model: &FrameModel, c: P2) -> f64 {
+    model.holes.iter().map(|h| h.signed_distance(c)).fold(-model.outline.signed_distance(c), f64::min) - RADIUS_M
 }
 
 #[test]
@@ -154,4 +156,39 @@ fn bad_input_is_an_error_not_a_panic() {
     input.holes.push(HoleShape::Circle { center: P2::new(f64::NAN, 0.0), radius: 3.0 });
     let e = plan_grasp(&input, &sq, &params).unwrap_err().to_string();
     assert!(e.contains(&format!("holes[{}]", input.holes.len() - 1)), "{e}");
+}
+
+#[test]
+fn max_clearance_comes_within_the_tie_of_a_fine_brute_force_over_the_true_geometry() {
+    let pose = Pose { center: P2::new(1296.0, 972.0), theta: 0.0 };
+    let sq = square();
+    let params = SearchParams::new(SearchMode::MaxClearance, &sq);
+    let cap = RADIUS_M;
+    for model in shipped() {
+        let plan = plan_grasp(&measure(&model, pose, false), &sq, &params).unwrap();
+        let (found, _) = true_clearance(&model, pose, &plan);
+        // Every placement of the constrained domain on a grid of 0.25 mm × 0.25°.
+        let h = PITCH_M / 2.0;
+        let mut best = f64::NEG_INFINITY;
+        for i in -60..=60 {
+            let g = (0.25 * i as f64).to_radians();
+            let limit = h * (g.cos() - g.sin().abs());
+            for k in -72..=72 {
+                let t = 0.00025 * k as f64;
+                if t.abs() >= limit {
+                    continue;
+                }
+                let rot = nalgebra::Rotation2::new(g);
+                let c = [(h, h), (-h, h), (-h, -h), (h, -h)]
+                    .iter()
+                    .map(|&(x, y)| cup_clearance(&model, P2::new(t, 0.0) + rot * Vector2::new(x, y)))
+                    .fold(f64::INFINITY, f64::min);
+                best = best.max(c.min(cap));
+            }
+        }
+        eprintln!("{}: max-clearance {:.4} mm, brute force {:.4} mm", model.name, found.min(cap) * 1e3, best * 1e3);
+        // The search counts clearances within 1 % of the cup radius as ties, twice over (the
+        // lattice's choice, then the slide towards the centre).
+        assert!(found.min(cap) >= best - 2.0 * 0.01 * RADIUS_M - 1e-6, "{}: {found} vs {best}", model.name);
+    }
 }
