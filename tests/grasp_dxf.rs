@@ -186,3 +186,17 @@ fn a_hole_too_close_to_the_edge_names_its_entity_and_line() {
     assert_eq!(line, Some(second), "{message}");
     assert!(message.contains("entities[2]") && message.contains("outline"), "{message}");
 }
+
+#[test]
+fn a_drawing_in_inches_is_scaled_to_millimetres() {
+    let body = rounded_rect(Dxf::default(), [0.0, 0.0], 6.0, 3.0, 0.25).circle([1.0, 0.0], 0.25);
+    let text = Dxf::default().g(0, "SECTION").g(2, "HEADER").g(9, "$INSUNITS").g(70, 1).g(0, "ENDSEC").g(0, "SECTION").g(2, "ENTITIES").0
+        + &body.0
+        + &Dxf::default().g(0, "ENDSEC").g(0, "EOF").0;
+    let m = parse_text(&text).unwrap();
+    let (lo, hi) = m.outline.bounding_box();
+    assert!((hi.x - lo.x - 0.1524).abs() < 1e-9, "6 in = 152.4 mm");
+    assert!((m.holes[0].area() - std::f64::consts::PI * 0.00635f64.powi(2)).abs() < 1e-12);
+    let bad = text.replace("$INSUNITS\n 70\n1\n", "$INSUNITS\n 70\n13\n");
+    assert!(error(&bad).1.contains("unit code 13"), "{}", error(&bad).1);
+}

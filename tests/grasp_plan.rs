@@ -5,6 +5,7 @@
 use std::path::Path;
 
 use celltwin::geom::P2;
+use celltwin::grasp::area::circle_circle_area;
 use celltwin::grasp::{GraspPlan, HoleShape, NozzleSquare, SearchMode, SearchParams, compare_modes, plan_grasp};
 use celltwin::scenario::FrameModel;
 use nalgebra::Vector2;
@@ -139,6 +140,17 @@ fn a_frame_without_room_for_the_cups_is_infeasible_with_its_least_overlap_node()
         assert!(plan.clearance < 0.0);
         assert!(plan.overlap_area <= centred.overlap_area, "the best node is no worse than the centre");
         assert!(plan.nodes_searched > 1000, "{:?}: the whole lattice is searched, not {}", plan.mode, plan.nodes_searched);
+        // S against the true holes (all circles here, so the lens areas are the truth).
+        let truth: f64 = plan
+            .nozzles
+            .iter()
+            .flat_map(|&n| model.holes.iter().map(move |h| (n, h)))
+            .map(|(n, h)| match h {
+                celltwin::geom::Shape::Circle { center, radius } => circle_circle_area(pose.frame_of(n), RADIUS_M, *center, *radius),
+                _ => unreachable!("the sieve has only circles"),
+            })
+            .sum();
+        assert!((plan.overlap_area / (PX_PER_M * PX_PER_M) - truth).abs() < 1e-9 * truth, "{:?}: S", plan.mode);
     }
 }
 

@@ -12,6 +12,22 @@
 //!   whose overlap `S` (eq. 1) is zero;
 //! - [`SearchMode::MaxClearance`] (default): the S = 0 placement whose nozzle cups stay farthest
 //!   from every hole edge and from the outline's edge, nearest the centre among equals.
+//!
+//! ```
+//! use celltwin::geom::P2;
+//! use celltwin::grasp::{GraspInput, HoleShape, NozzleSquare, OutlineMeasure, SearchMode, SearchParams, plan_grasp};
+//!
+//! // A 140 × 70 frame, horizontal, with a hole right under the centred square's first nozzle.
+//! let corners = [P2::new(-70.0, -35.0), P2::new(70.0, -35.0), P2::new(70.0, 35.0), P2::new(-70.0, 35.0)];
+//! let input = GraspInput {
+//!     outline: OutlineMeasure { center: P2::origin(), angle_rad: 0.0, corners, contour: None },
+//!     holes: vec![HoleShape::Circle { center: P2::new(18.0, 18.0), radius: 2.0 }],
+//! };
+//! let square = NozzleSquare { pitch: 36.0, radius: 4.0 };
+//! let plan = plan_grasp(&input, &square, &SearchParams::new(SearchMode::MaxClearance, &square)).unwrap();
+//! assert!(plan.feasible && plan.overlap_area == 0.0 && plan.clearance > 3.9);
+//! assert!((plan.d_offline - (plan.center - P2::new(70.0, 35.0)).norm()).abs() < 1e-9);
+//! ```
 
 pub mod area;
 mod indexed;
