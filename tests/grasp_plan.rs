@@ -5,6 +5,7 @@
 use std::path::Path;
 
 use celltwin::geom::P2;
+use celltwin::grasp::area::circle_circle_area;
 use celltwin::grasp::{GraspPlan, HoleShape, NozzleSquare, SearchMode, SearchParams, compare_modes, plan_grasp};
 use celltwin::scenario::FrameModel;
 use nalgebra::Vector2;
@@ -21,10 +22,7 @@ fn true_clearance(model: &FrameModel, pose: Pose, plan: &GraspPlan) -> (f64, boo
     let mut on_material = true;
     for &n in &plan.nozzles {
         let c = pose.frame_of(n);
-        clearance = clearance.min(-model.outline.signed_distance(c) - RADIUS_M);
-        for h in &model.holes {
-            clearance = clearance.min(h.signed_distance(c) - RADIUS_M);
-        }
+        clearance = clearance.min(cup_clearance(model, c));
         for ring in 0..=8 {
             for k in 0..64 {
                 let a = std::f64::consts::TAU * k as f64 / 64.0;
@@ -34,6 +32,11 @@ fn true_clearance(model: &FrameModel, pose: Pose, plan: &GraspPlan) -> (f64, boo
         }
     }
     (clearance, on_material)
+}
+
+/// Distance (m) from the edge of a cup centred at frame-local `c` to the nearest true edge.
+fn cup_clearance(model: &FrameModel, c: P2) -> f64 {
+    model.holes.iter().map(|h| h.signed_distance(c)).fold(-model.outline.signed_distance(c), f64::min) - RADIUS_M
 }
 
 #[test]
@@ -137,6 +140,17 @@ fn a_frame_without_room_for_the_cups_is_infeasible_with_its_least_overlap_node()
         assert!(plan.clearance < 0.0);
         assert!(plan.overlap_area <= centred.overlap_area, "the best node is no worse than the centre");
         assert!(plan.nodes_searched > 1000, "{:?}: the whole lattice is searched, not {}", plan.mode, plan.nodes_searched);
+        // S against the true holes (all circles here, so the lens areas are the truth).
+        let truth: f64 = plan
+            .nozzles
+            .iter()
+            .flat_map(|&n| model.holes.iter().map(move |h| (n, h)))
+            .map(|(n, h)| match h {
+                celltwin::geom::Shape::Circle { center, radius } => circle_circle_area(pose.frame_of(n), RADIUS_M, *center, *radius),
+                _ => unreachable!("the sieve has only circles"),
+            })
+            .sum();
+        assert!((plan.overlap_area / (PX_PER_M * PX_PER_M) - truth).abs() < 1e-9 * truth, "{:?}: S", plan.mode);
     }
 }
 
@@ -154,4 +168,39 @@ fn bad_input_is_an_error_not_a_panic() {
     input.holes.push(HoleShape::Circle { center: P2::new(f64::NAN, 0.0), radius: 3.0 });
     let e = plan_grasp(&input, &sq, &params).unwrap_err().to_string();
     assert!(e.contains(&format!("holes[{}]", input.holes.len() - 1)), "{e}");
+}
+
+#[test]
+fn max_clearance_comes_within_the_tie_of_a_fine_brute_force_over_the_true_geometry() {
+    let pose = Pose { center: P2::new(1296.0, 972.0), theta: 0.0 };
+    let sq = square();
+    let params = SearchParams::new(SearchMode::MaxClearance, &sq);
+    let cap = RADIUS_M;
+    for model in shipped() {
+        let plan = plan_grasp(&measure(&model, pose, false), &sq, &params).unwrap();
+        let (found, _) = true_clearance(&model, pose, &plan);
+        // Every placement of the constrained domain on a grid of 0.25 mm × 0.25°.
+        let h = PITCH_M / 2.0;
+        let mut best = f64::NEG_INFINITY;
+        for i in -60..=60 {
+            let g = (0.25 * i as f64).to_radians();
+            let limit = h * (g.cos() - g.sin().abs());
+            for k in -72..=72 {
+                let t = 0.00025 * k as f64;
+                if t.abs() >= limit {
+                    continue;
+                }
+                let rot = nalgebra::Rotation2::new(g);
+                let c = [(h, h), (-h, h), (-h, -h), (h, -h)]
+                    .iter()
+                    .map(|&(x, y)| cup_clearance(&model, P2::new(t, 0.0) + rot * Vector2::new(x, y)))
+                    .fold(f64::INFINITY, f64::min);
+                best = best.max(c.min(cap));
+            }
+        }
+        eprintln!("{}: max-clearance {:.4} mm, brute force {:.4} mm", model.name, found.min(cap) * 1e3, best * 1e3);
+        // The search counts clearances within 1 % of the cup radius as ties, twice over (the
+        // lattice's choice, then the slide towards the centre).
+        assert!(found.min(cap) >= best - 2.0 * 0.01 * RADIUS_M - 1e-6, "{}: {found} vs {best}", model.name);
+    }
 }
