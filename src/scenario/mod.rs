@@ -266,6 +266,9 @@ pub struct Layout {
     pub loading_station_mm: [f64; 2],
     /// The place station P3 (assembly fixture centre, x/y).
     pub place_station_mm: [f64; 2],
+    /// The unloading (discharge) station downstream on the belt, where the emptied pallet is
+    /// stopped, sensed and clamped (pallet centre, x/y).
+    pub unloading_station_mm: [f64; 2],
     /// Height of the conveyor's belt surface above the cell floor.
     pub belt_height_mm: f64,
     /// Height of the place fixture's surface.
@@ -274,7 +277,7 @@ pub struct Layout {
 
 impl Default for Layout {
     fn default() -> Self {
-        Layout { loading_station_mm: [600.0, 0.0], place_station_mm: [600.0, 500.0], belt_height_mm: 0.0, fixture_height_mm: 0.0 }
+        Layout { loading_station_mm: [600.0, 0.0], place_station_mm: [600.0, 500.0], unloading_station_mm: [1000.0, 0.0], belt_height_mm: 0.0, fixture_height_mm: 0.0 }
     }
 }
 
@@ -342,6 +345,9 @@ pub struct Gantry {
     pub repeatability_mm: f64,
     /// Where the online camera takes its picture of a pallet at the loading station: TCP x/y, mm.
     pub photo_position_mm: [f64; 2],
+    /// Height of the nozzle tips above the cell floor with the Z axis at 0 (its top), mm; the tips
+    /// are at `z_zero_height_mm - z` for a Z-axis position `z`.
+    pub z_zero_height_mm: f64,
 }
 
 impl Default for Gantry {
@@ -357,6 +363,7 @@ impl Default for Gantry {
             max_accel_deg_s2: 1800.0,
             repeatability_mm: 0.1,
             photo_position_mm: [600.0, -60.0],
+            z_zero_height_mm: 190.0,
         }
     }
 }
@@ -579,6 +586,12 @@ fn validate(src: &SourceText, s: &ScenarioFile) -> Result<(), InputError> {
     check_positive(src, "gantry.max_speed_deg_s", g.max_speed_deg_s)?;
     check_positive(src, "gantry.max_accel_deg_s2", g.max_accel_deg_s2)?;
     check_range(src, "gantry.repeatability_mm", g.repeatability_mm, 0.0, 10.0)?;
+    check_range(src, "gantry.z_zero_height_mm", g.z_zero_height_mm, -10_000.0, 10_000.0)?;
+    for (field, v) in [("layout.loading_station_mm", s.layout.loading_station_mm), ("layout.place_station_mm", s.layout.place_station_mm), ("layout.unloading_station_mm", s.layout.unloading_station_mm)] {
+        if !v.iter().all(|c| c.is_finite()) {
+            return Err(src.invalid(field, "a coordinate is not finite", "finite numbers"));
+        }
+    }
     let u = &s.suction;
     check_positive(src, "suction.pitch_mm", u.pitch_mm)?;
     check_positive(src, "suction.nozzle_radius_mm", u.nozzle_radius_mm)?;

@@ -1,1 +1,313 @@
-//! The `world` stage (see ARCHITECTURE.md).
+//! The cell's physics world: a headless Rapier world built from a scenario that steps the gantry
+//! cell of seed 000 (conveyor, stations with stopper, photo-eye and clamp, pallets, phone frames
+//! with real holes, the 4-axis gantry with its 4-nozzle suction head, the place fixture) and, when
+//! the scenario asks for it, the UR5 of seed 001.
+//!
+//! Two doors lead in, and only one of them to the truth:
+//! - [`World::port`] gives a [`CellPort`], the pipeline's narrow interface (the [`CellIo`] trait):
+//!   commands in, IO signals / encoder readings / time out. It holds the world privately and has
+//!   no method that returns a body pose, so code that is handed a `&mut dyn CellIo` cannot read one.
+//! - [`World::truth`] and [`World::visual_poses`] give the ground truth for `trial`, `metrics` and
+//!   the renderer.
+//!
+//! Cell frame: metres, right-handed, z up, x along the conveyor; gravity −z. The world steps at the
+//! fixed [`DT_S`] and is deterministic: the same scenario, seed and commands give bit-identical
+//! trajectories.
+
+mod conveyor;
+mod gantry;
+mod part;
+mod port;
+mod suction;
+mod truth;
+pub mod ur5;
+
+use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rapier3d::prelude::*;
+
+use crate::scenario::Scenario;
+
+pub use conveyor::{Station, StationSignals};
+pub use gantry::{Axis, GantryReading, GantryTarget};
+pub use port::{CameraId, CameraTrigger, CellIo, CellPort, IoSignals, Observation};
+pub use suction::{NOZZLES, SealState};
+pub use truth::{FrameTruth, PalletTruth, Truth, VisualPose, VisualTag};
+
+/// The fixed simulation step, s (240 Hz).
+pub const DT_S: f64 = 1.0 / 240.0;
+/// Standard gravity, m/s².
+pub const GRAVITY_M_S2: f64 = 9.81;
+
+/// Errors of the world: bad commands and bad models, never a panic.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum WorldError {
+    /// A gantry target outside the axis' travel. Linear axes in mm, R in degrees.
+    #[error("gantry {axis} target {target:.3} {unit} is outside the travel [{min}, {max}] {unit}", unit = axis.unit())]
+    OutOfTravel {
+        /// The axis.
+        axis: Axis,
+        /// The refused target (mm, or degrees for R).
+        target: f64,
+        /// The travel's lower limit (mm, or degrees for R).
+        min: f64,
+        /// The travel's upper limit (mm, or degrees for R).
+        max: f64,
+    },
+    /// A command value that is not a finite number.
+    #[error("{what} is not finite")]
+    NonFinite {
+        /// Which value.
+        what: &'static str,
+    },
+    /// A frame-model index past the scenario's list.
+    #[error("frame model {index} does not exist: the scenario has {count} frame model(s)")]
+    NoSuchFrameModel {
+        /// The requested index.
+        index: usize,
+        /// How many the scenario has.
+        count: usize,
+    },
+    /// A frame model whose outline and holes cannot be made into a collider.
+    #[error("frame model {model}: {reason}")]
+    FrameMesh {
+        /// The model's name.
+        model: String,
+        /// What went wrong.
+        reason: String,
+    },
+    /// The UR5 URDF could not be loaded.
+    #[error("assets/ur5.urdf: {reason}")]
+    Urdf {
+        /// What went wrong.
+        reason: String,
+    },
+    /// An arm command while the scenario has no UR5.
+    #[error("the cell has no UR5 (ur5.enabled = false)")]
+    NoArm,
+    /// A UR5 joint target outside its limits.
+    #[error("UR5 joint {joint} target {target_deg:.2}° is outside its limits [{min_deg:.1}, {max_deg:.1}]°")]
+    JointOutOfRange {
+        /// Joint number, 1–6.
+        joint: usize,
+        /// The refused target, degrees.
+        target_deg: f64,
+        /// Lower limit, degrees.
+        min_deg: f64,
+        /// Upper limit, degrees.
+        max_deg: f64,
+    },
+}
+
+/// A pallet in the world.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct PalletId(pub usize);
+
+/// A phone frame in the world.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct FrameId(pub usize);
+
+/// The simulated cell. Build it with [`World::new`] (or [`World::for_trial`]), add pallets with
+/// [`World::add_pallet`], drive it through [`World::port`] and advance it with [`World::step`].
+pub struct World {
+    pub(crate) phys: PhysicsWorld,
+    pub(crate) rng: ChaCha8Rng,
+    pub(crate) time_s: f64,
+    pub(crate) steps: u64,
+    pub(crate) scenario: Scenario,
+    pub(crate) belt: conveyor::Belt,
+    pub(crate) stations: [conveyor::StationDevice; 2],
+    pub(crate) pallets: Vec<part::PalletBody>,
+    pub(crate) frames: Vec<part::FrameBody>,
+    pub(crate) gantry: gantry::Gantry,
+    pub(crate) suction: suction::SuctionHead,
+    pub(crate) arm: Option<ur5::Ur5Arm>,
+    pub(crate) light_on: bool,
+    pub(crate) camera_triggers: Vec<CameraTrigger>,
+}
+
+impl World {
+    /// The world of trial `trial`: its random stream is derived from the scenario's seed and the
+    /// trial index, so one trial replays alone.
+    pub fn for_trial(scenario: &Scenario, trial: u64) -> Result<World, WorldError> {
+        let mut rng = ChaCha8Rng::seed_from_u64(scenario.spec.seed);
+        rng.set_stream(trial);
+        World::new(scenario, rng)
+    }
+
+    /// Build the cell of `scenario` (belt, stations, fixture, gantry, and the UR5 when
+    /// `ur5.enabled`), with no pallets yet. Every random draw comes from `rng`.
+    pub fn new(scenario: &Scenario, rng: ChaCha8Rng) -> Result<World, WorldError> {
+        let spec = &scenario.spec;
+        let mut phys = PhysicsWorld::new();
+        phys.gravity = Vector::new(0.0, 0.0, -GRAVITY_M_S2 as Real);
+        let ip = &mut phys.integration_parameters;
+        ip.dt = DT_S as Real;
+        // The cell's parts are centimetre-sized: a 0.1 length unit scales Rapier's tolerances
+        // (slop, prediction distance, sleep thresholds) to them.
+        ip.length_unit = 0.1;
+        // Stiff contacts: the default 30 Hz lets a resting part sink ~0.3 mm under gravity.
+        ip.contact_softness = SpringCoefficients::new(120.0, 10.0);
+        ip.static_contact_softness = SpringCoefficients::new(240.0, 10.0);
+        ip.num_solver_iterations = 4;
+
+        let belt = conveyor::Belt::build(&mut phys, spec);
+        let stations = conveyor::StationDevice::build_both(&mut phys, spec, belt.body);
+        part::build_fixture(&mut phys, spec, belt.body);
+        let gantry = gantry::Gantry::new(&spec.gantry, &mut phys);
+        let suction = suction::SuctionHead::new(&spec.suction);
+        let arm = if spec.ur5.enabled { Some(ur5::Ur5Arm::mount(&mut phys, &spec.ur5)?) } else { None };
+        Ok(World {
+            phys,
+            rng,
+            time_s: 0.0,
+            steps: 0,
+            scenario: scenario.clone(),
+            belt,
+            stations,
+            pallets: Vec::new(),
+            frames: Vec::new(),
+            gantry,
+            suction,
+            arm,
+            light_on: false,
+            camera_triggers: Vec::new(),
+        })
+    }
+
+    /// Put a pallet on the belt, its centre `along_belt_m` downstream of the loading station
+    /// (negative: upstream), carrying a frame of the scenario's model `frame_model` (or empty).
+    /// The frame lies in the pocket with an offset and rotation drawn from the scenario's
+    /// `placement` (clamped so that it stays inside the pocket).
+    pub fn add_pallet(&mut self, along_belt_m: f64, frame_model: Option<usize>) -> Result<PalletId, WorldError> {
+        if !along_belt_m.is_finite() {
+            return Err(WorldError::NonFinite { what: "pallet position" });
+        }
+        let models = &self.scenario.frames;
+        if let Some(k) = frame_model
+            && k >= models.len()
+        {
+            return Err(WorldError::NoSuchFrameModel { index: k, count: models.len() });
+        }
+        let spec = &self.scenario.spec;
+        let pose = self.belt.pose_along(along_belt_m);
+        let pallet = part::PalletBody::spawn(&mut self.phys, &spec.pallet, pose);
+        let id = PalletId(self.pallets.len());
+        if let Some(k) = frame_model {
+            let placement = part::draw_placement(&mut self.rng, &spec.placement, &spec.pallet, &models[k]);
+            let pose = pallet.pocket_floor(&self.phys) * placement;
+            let frame = part::FrameBody::spawn(&mut self.phys, &models[k], k, pose)?;
+            self.frames.push(frame);
+        }
+        self.pallets.push(pallet);
+        Ok(id)
+    }
+
+    /// Put a frame of model `frame_model` at a pose in the cell (frame-local origin: outline
+    /// centre, bottom face). For tests and studies that need an exact pose.
+    pub fn add_frame_at(&mut self, frame_model: usize, pose: Isometry3<f64>) -> Result<FrameId, WorldError> {
+        let models = &self.scenario.frames;
+        let model = models.get(frame_model).ok_or(WorldError::NoSuchFrameModel { index: frame_model, count: models.len() })?;
+        let frame = part::FrameBody::spawn(&mut self.phys, model, frame_model, pose)?;
+        self.frames.push(frame);
+        Ok(FrameId(self.frames.len() - 1))
+    }
+
+    /// The pipeline's port to this world: commands and observations only.
+    pub fn port(&mut self) -> CellPort<'_> {
+        CellPort::new(self)
+    }
+
+    /// Ground truth: every body's pose and state, for `trial` and `metrics` only.
+    pub fn truth(&self) -> Truth {
+        truth::collect(self)
+    }
+
+    /// Every visual body's current pose with a tag saying what it is, for building a render scene.
+    pub fn visual_poses(&self) -> Vec<VisualPose> {
+        truth::visual_poses(self)
+    }
+
+    /// The camera triggers the pipeline issued since the last call (the trial renders them).
+    pub fn take_camera_triggers(&mut self) -> Vec<CameraTrigger> {
+        std::mem::take(&mut self.camera_triggers)
+    }
+
+    /// Set the belt's surface speed, mm/s (line equipment, not the cell controller's: the trial
+    /// or a test sets it). Wakes the pallets.
+    pub fn set_belt_speed_mm_s(&mut self, speed_mm_s: f64) -> Result<(), WorldError> {
+        if !speed_mm_s.is_finite() {
+            return Err(WorldError::NonFinite { what: "belt speed" });
+        }
+        self.belt.speed_m_s = speed_mm_s * 1e-3;
+        self.phys.wake_up_all(true);
+        Ok(())
+    }
+
+    /// Put the UR5 at joint angles `q` (rad) at rest, its motors holding them (scenario setup).
+    pub fn set_arm_joints(&mut self, q: [f64; 6]) -> Result<(), WorldError> {
+        self.arm.as_mut().ok_or(WorldError::NoArm)?.teleport(&mut self.phys, q)
+    }
+
+    /// The UR5 base's pose in the cell frame (its DH base frame), if mounted.
+    pub fn arm_base_pose(&self) -> Option<Isometry3<f64>> {
+        self.arm.as_ref().map(|a| a.base_pose(&self.phys))
+    }
+
+    /// Simulated time, s.
+    pub fn time_s(&self) -> f64 {
+        self.time_s
+    }
+
+    /// The scenario the world was built from.
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+
+    /// Advance the world by one fixed step of [`DT_S`].
+    pub fn step(&mut self) {
+        let t_next = self.time_s + DT_S;
+        self.gantry.drive(&mut self.phys, t_next);
+        self.suction.update_hold(&mut self.phys, &self.gantry, &self.frames, t_next);
+        if let Some(arm) = &mut self.arm {
+            arm.drive(&mut self.phys);
+        }
+        let hooks = conveyor::BeltHooks { belt: self.belt.collider, velocity: self.belt.surface_velocity() };
+        self.phys.step_with_events(&hooks, &());
+        self.time_s = t_next;
+        self.steps += 1;
+        self.suction.update_seal(&mut self.phys, &self.gantry, &self.frames, self.time_s);
+        for s in &mut self.stations {
+            s.sense(&self.phys, &self.pallets);
+        }
+    }
+
+    /// Advance the world by whole steps until `seconds` more have passed (rounded to steps).
+    pub fn run_for(&mut self, seconds: f64) {
+        let n = (seconds / DT_S).round().max(0.0) as u64;
+        for _ in 0..n {
+            self.step();
+        }
+    }
+}
+
+/// A Rapier pose as an `f64` isometry.
+pub(crate) fn to_iso(p: &Pose) -> Isometry3<f64> {
+    let t = p.translation;
+    let q = p.rotation;
+    Isometry3::from_parts(
+        Translation3::new(t.x as f64, t.y as f64, t.z as f64),
+        UnitQuaternion::new_normalize(nalgebra::Quaternion::new(q.w as f64, q.x as f64, q.y as f64, q.z as f64)),
+    )
+}
+
+/// An `f64` isometry as a Rapier pose.
+pub(crate) fn to_pose(i: &Isometry3<f64>) -> Pose {
+    let t = i.translation.vector;
+    let q = i.rotation.quaternion();
+    Pose::from_parts(
+        Vector::new(t.x as Real, t.y as Real, t.z as Real),
+        Rotation::from_xyzw(q.i as Real, q.j as Real, q.k as Real, q.w as Real).normalize(),
+    )
+}

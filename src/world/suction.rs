@@ -1,0 +1,269 @@
+//! The suction head: four equal circular nozzles in a square (pitch, radius and the offset L of
+//! the square's centre from the TCP from the scenario) and the physical vacuum model.
+//!
+//! A nozzle seals where its cup lies on material: each cup's disk is sampled at equal-area points
+//! and a ray is cast down from each against the frames' colliders (the truth: this is the physics,
+//! not the pipeline). A point seals if material lies within the cup's compliant stroke below it;
+//! over a hole or past the edge it leaks. The sealed points make a pressure field: a uniform part
+//! that carries the load `m·(a − g)` and a linear part that balances the load's moment about the
+//! sealed area (the off-centre grip). The part is held while the safety factor times the field's
+//! peak stays at or below the vacuum's pressure difference (for a centred grip this is exactly
+//! `required force × safety factor ≤ Δp × sealed area`); otherwise the seal breaks and it drops.
+//! While held, the part hangs from the head by a fixed joint at the relative pose it had when it
+//! sealed.
+
+use nalgebra::{Isometry3, Matrix2, Point3, Vector2, Vector3};
+use rapier3d::prelude::*;
+
+use super::gantry::{Gantry, HeadMotion};
+use super::part::FrameBody;
+use super::{FrameId, GRAVITY_M_S2, to_iso, to_pose};
+use crate::scenario;
+
+/// The number of nozzles.
+pub const NOZZLES: usize = 4;
+/// Sample points per cup disk.
+const SAMPLES: usize = 128;
+/// How far a cup's bellows let it be pressed up (the seal still forms), m.
+const CUP_STROKE_M: f64 = 0.003;
+/// The largest gap below a cup's lip that still seals, m.
+const SEAL_GAP_M: f64 = 0.0002;
+/// A nozzle's vacuum switch closes at this sealed fraction.
+const SWITCH_FRACTION: f64 = 0.95;
+/// Frames farther than this from the head are not ray cast, m.
+const REACH_M: f64 = 0.3;
+
+/// The head's seal and grip, as the truth sees it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SealState {
+    /// Vacuum commanded on.
+    pub vacuum_on: bool,
+    /// Sealed fraction of each nozzle's cup, 0–1 (nozzles counter-clockwise from (+x, +y) in the
+    /// head frame).
+    pub fractions: [f64; NOZZLES],
+    /// The frame the head holds.
+    pub holding: Option<FrameId>,
+    /// How many times a held part has been lost because the force balance failed.
+    pub drops: u32,
+}
+
+/// The head's model and state.
+pub(crate) struct SuctionHead {
+    /// Nozzle centres in the head frame (TCP at the origin, tip plane z = 0), m.
+    nozzles: [Vector2<f64>; NOZZLES],
+    radius_m: f64,
+    dp_pa: f64,
+    safety: f64,
+    /// Unit-disk sample offsets (equal area each).
+    samples: Vec<Vector2<f64>>,
+    pub(crate) vacuum_on: bool,
+    pub(crate) fractions: [f64; NOZZLES],
+    /// Sealed sample points of the current seal, head frame, m.
+    sealed: Vec<Vector2<f64>>,
+    /// The frame the seal is on and, once gripped, the joint holding it.
+    pub(crate) target: Option<usize>,
+    pub(crate) joint: Option<ImpulseJointHandle>,
+    pub(crate) drops: u32,
+}
+
+impl SuctionHead {
+    pub(crate) fn new(s: &scenario::Suction) -> SuctionHead {
+        let (h, l) = (s.pitch_mm * 1e-3 / 2.0, s.tcp_offset_mm * 1e-3);
+        let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+        let samples = (0..SAMPLES)
+            .map(|j| {
+                let r = ((j as f64 + 0.5) / SAMPLES as f64).sqrt();
+                let a = j as f64 * golden;
+                Vector2::new(r * a.cos(), r * a.sin())
+            })
+            .collect();
+        SuctionHead {
+            nozzles: [Vector2::new(l + h, h), Vector2::new(l - h, h), Vector2::new(l - h, -h), Vector2::new(l + h, -h)],
+            radius_m: s.nozzle_radius_mm * 1e-3,
+            dp_pa: s.vacuum_kpa * 1e3,
+            safety: s.safety_factor,
+            samples,
+            vacuum_on: false,
+            fractions: [0.0; NOZZLES],
+            sealed: Vec::new(),
+            target: None,
+            joint: None,
+            drops: 0,
+        }
+    }
+
+    /// Turn the vacuum on or off; off releases a held part.
+    pub(crate) fn set_vacuum(&mut self, phys: &mut PhysicsWorld, on: bool) {
+        self.vacuum_on = on;
+        if !on {
+            self.release(phys);
+        }
+    }
+
+    fn release(&mut self, phys: &mut PhysicsWorld) {
+        if let Some(j) = self.joint.take() {
+            phys.remove_impulse_joint(j);
+        }
+        self.target = None;
+        self.fractions = [0.0; NOZZLES];
+        self.sealed.clear();
+    }
+
+    /// The per-nozzle vacuum switches.
+    pub(crate) fn switches(&self) -> [bool; NOZZLES] {
+        self.fractions.map(|f| self.vacuum_on && f >= SWITCH_FRACTION)
+    }
+
+    /// The truth about the seal.
+    pub(crate) fn state(&self) -> SealState {
+        SealState {
+            vacuum_on: self.vacuum_on,
+            fractions: self.fractions,
+            holding: self.joint.and(self.target).map(FrameId),
+            drops: self.drops,
+        }
+    }
+
+    /// Before a step: while a part is held, check the force balance under the head's motion at
+    /// `t`; if it fails, the seal breaks and the part drops.
+    pub(crate) fn update_hold(&mut self, phys: &mut PhysicsWorld, gantry: &Gantry, frames: &[FrameBody], t: f64) {
+        let (Some(_), Some(i)) = (self.joint, self.target) else { return };
+        let motion = gantry.motion(t);
+        let frame_pose = to_iso(phys.bodies[frames[i].body].position());
+        if !self.holds(&motion, &frames[i], &frame_pose) {
+            self.release(phys);
+            self.drops += 1;
+        }
+    }
+
+    /// After a step: with the vacuum on and nothing held, find which cups seal on which frame,
+    /// and grip it if the force balance holds.
+    pub(crate) fn update_seal(&mut self, phys: &mut PhysicsWorld, gantry: &Gantry, frames: &[FrameBody], t: f64) {
+        if !self.vacuum_on || self.joint.is_some() {
+            return;
+        }
+        let head = to_iso(phys.bodies[gantry.body].position());
+        let mut best: Option<(usize, [f64; NOZZLES], Vec<Vector2<f64>>)> = None;
+        for (i, f) in frames.iter().enumerate() {
+            let co = &phys.colliders[f.collider];
+            let c = co.compute_aabb().center();
+            if (Vector3::new(c.x as f64, c.y as f64, c.z as f64) - head.translation.vector).norm() > REACH_M {
+                continue;
+            }
+            let (fr, pts) = self.seal_on(co, &head);
+            let total: f64 = fr.iter().sum();
+            if total > 0.0 && best.as_ref().is_none_or(|b| total > b.1.iter().sum::<f64>()) {
+                best = Some((i, fr, pts));
+            }
+        }
+        let Some((i, fractions, sealed)) = best else {
+            self.fractions = [0.0; NOZZLES];
+            self.sealed.clear();
+            self.target = None;
+            return;
+        };
+        self.fractions = fractions;
+        self.sealed = sealed;
+        self.target = Some(i);
+        let frame_pose = to_iso(phys.bodies[frames[i].body].position());
+        let motion = HeadMotion { pose: head, ..gantry.motion(t) };
+        if self.holds(&motion, &frames[i], &frame_pose) {
+            let rel = head.inverse() * frame_pose;
+            let joint = FixedJointBuilder::new().local_frame1(to_pose(&rel)).local_frame2(Pose::IDENTITY).contacts_enabled(false);
+            self.joint = Some(phys.insert_impulse_joint(gantry.body, frames[i].body, joint));
+        }
+    }
+
+    /// Sealed fractions and sealed sample points (head frame) of the cups over one collider.
+    fn seal_on(&self, co: &Collider, head: &Isometry3<f64>) -> ([f64; NOZZLES], Vec<Vector2<f64>>) {
+        let down = head.rotation * -Vector3::z();
+        let dir = Vector::new(down.x as Real, down.y as Real, down.z as Real);
+        let mut fractions = [0.0; NOZZLES];
+        let mut pts = Vec::new();
+        for (k, n) in self.nozzles.iter().enumerate() {
+            let mut hits = 0;
+            for s in &self.samples {
+                let p = n + s * self.radius_m;
+                let o = head * Point3::new(p.x, p.y, CUP_STROKE_M);
+                let ray = Ray::new(Vector::new(o.x as Real, o.y as Real, o.z as Real), dir);
+                let sealed = co
+                    .shape()
+                    .cast_ray_and_get_normal(co.position(), &ray, (CUP_STROKE_M + SEAL_GAP_M) as Real, false)
+                    .is_some_and(|hit| hit.normal.dot(dir) < -0.9);
+                if sealed {
+                    hits += 1;
+                    pts.push(p);
+                }
+            }
+            fractions[k] = hits as f64 / SAMPLES as f64;
+        }
+        (fractions, pts)
+    }
+
+    /// Whether the sealed area holds the frame under the head's motion.
+    fn holds(&self, motion: &HeadMotion, frame: &FrameBody, frame_pose: &Isometry3<f64>) -> bool {
+        let com_world = frame_pose * Point3::from(frame.com_local);
+        let r = com_world - Point3::from(motion.pose.translation.vector);
+        let r_h = Vector3::new(r.x, r.y, 0.0);
+        let a_com = motion.accel + Vector3::z().cross(&r_h) * motion.alpha - r_h * motion.omega * motion.omega;
+        let load_world = (a_com + Vector3::new(0.0, 0.0, GRAVITY_M_S2)) * frame.mass_kg;
+        let load = motion.pose.rotation.inverse() * load_world;
+        let com = motion.pose.inverse_transform_point(&com_world).coords;
+        let da = std::f64::consts::PI * self.radius_m * self.radius_m / SAMPLES as f64;
+        peak_pressure(&self.sealed, da, com, load) * self.safety <= self.dp_pa
+    }
+}
+
+/// The peak suction pressure the sealed points (head frame, tip plane, each of area `da`) must
+/// supply to carry `load` (the force the cups exert on the part, head frame) acting on a part
+/// whose centre of mass is at `com` (head frame, below the tip plane): a uniform pressure for the
+/// load's magnitude plus the linear field that balances its moment. Infinite with no seal.
+pub(crate) fn peak_pressure(sealed: &[Vector2<f64>], da: f64, com: Vector3<f64>, load: Vector3<f64>) -> f64 {
+    if sealed.is_empty() {
+        return f64::INFINITY;
+    }
+    let area = da * sealed.len() as f64;
+    let c = sealed.iter().sum::<Vector2<f64>>() / sealed.len() as f64;
+    let j = sealed.iter().fold(Matrix2::zeros(), |acc, p| acc + (p - c) * (p - c).transpose() * da);
+    let h = -com.z;
+    let shear = Vector2::new(load.x, load.y);
+    let normal = load.z;
+    // Moment balance about the centre of mass: Σ pᵢ dA (xᵢ − com) = h · shear.
+    let rhs = shear * h - (c - com.xy()) * normal;
+    let Some(j_inv) = j.try_inverse() else { return f64::INFINITY };
+    let g = j_inv * rhs;
+    let p0 = load.norm() / area;
+    p0 + sealed.iter().map(|p| g.dot(&(p - c))).fold(f64::NEG_INFINITY, f64::max)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn disk(center: Vector2<f64>, r: f64, n: usize) -> Vec<Vector2<f64>> {
+        let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+        (0..n)
+            .map(|j| {
+                let rr = r * ((j as f64 + 0.5) / n as f64).sqrt();
+                let a = j as f64 * golden;
+                center + Vector2::new(rr * a.cos(), rr * a.sin())
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_centred_grip_needs_the_load_over_the_sealed_area() {
+        let pts: Vec<_> = [(1.0, 1.0), (-1.0, 1.0), (-1.0, -1.0), (1.0, -1.0)]
+            .iter()
+            .flat_map(|&(x, y)| disk(Vector2::new(x * 0.018, y * 0.018), 0.004, 128))
+            .collect();
+        let da = std::f64::consts::PI * 0.004f64.powi(2) / 128.0;
+        let load = Vector3::new(0.0, 0.0, 1.0);
+        let p = peak_pressure(&pts, da, Vector3::new(0.0, 0.0, -0.00075), load);
+        let expect = 1.0 / (4.0 * std::f64::consts::PI * 0.004f64.powi(2));
+        assert!((p / expect - 1.0).abs() < 0.02, "{p} vs {expect}");
+        // An off-centre load needs more.
+        let p_off = peak_pressure(&pts, da, Vector3::new(0.01, 0.0, -0.00075), load);
+        assert!(p_off > 1.3 * p, "{p_off} vs {p}");
+    }
+}

@@ -1,0 +1,220 @@
+//! The UR5 of seed 001: its DH model (forward and closed-form inverse kinematics, for the control
+//! module and for checking the simulation), and the arm in the world, loaded from
+//! `assets/ur5.urdf` through rapier3d-urdf as a multibody whose joints are driven by position
+//! motors.
+
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use rapier3d::prelude::*;
+use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
+
+use super::{WorldError, to_iso, to_pose};
+use crate::scenario;
+
+/// The UR5 URDF the world mounts.
+pub const UR5_URDF: &str = include_str!("../../assets/ur5.urdf");
+
+/// DH d1, m.
+pub const D1: f64 = 0.089159;
+/// DH a2, m.
+pub const A2: f64 = -0.425;
+/// DH a3, m.
+pub const A3: f64 = -0.39225;
+/// DH d4, m.
+pub const D4: f64 = 0.10915;
+/// DH d5, m.
+pub const D5: f64 = 0.09465;
+/// DH d6, m.
+pub const D6: f64 = 0.0823;
+
+/// Joint position motor stiffness (acceleration-based model), 1/s².
+const MOTOR_STIFFNESS: Real = 1.0e5;
+/// Joint position motor damping, 1/s.
+const MOTOR_DAMPING: Real = 1.0e3;
+
+/// The `(a, alpha, d)` of DH row `i` (0-based).
+fn dh_row(i: usize) -> (f64, f64, f64) {
+    use std::f64::consts::FRAC_PI_2;
+    [(0.0, FRAC_PI_2, D1), (A2, 0.0, 0.0), (A3, 0.0, 0.0), (0.0, FRAC_PI_2, D4), (0.0, -FRAC_PI_2, D5), (0.0, 0.0, D6)][i]
+}
+
+/// One DH link transform: `Rz(θ) · Tz(d) · Tx(a) · Rx(α)`.
+fn dh(theta: f64, (a, alpha, d): (f64, f64, f64)) -> Isometry3<f64> {
+    Isometry3::from_parts(Translation3::identity(), UnitQuaternion::from_axis_angle(&Vector3::z_axis(), theta))
+        * Isometry3::from_parts(Translation3::new(a, 0.0, d), UnitQuaternion::from_axis_angle(&Vector3::x_axis(), alpha))
+}
+
+/// Forward kinematics: DH frame 6 (`tool0`) in the DH base frame.
+pub fn forward_kinematics(q: &[f64; 6]) -> Isometry3<f64> {
+    (0..6).fold(Isometry3::identity(), |t, i| t * dh(q[i], dh_row(i)))
+}
+
+fn wrap(a: f64) -> f64 {
+    let w = a.rem_euclid(std::f64::consts::TAU);
+    if w > std::f64::consts::PI { w - std::f64::consts::TAU } else { w }
+}
+
+/// Closed-form inverse kinematics (the classic UR derivation): every joint vector (angles in
+/// (−π, π]) whose `tool0` pose in the base frame is `pose`; up to 8, none if out of reach. At
+/// the wrist singularity (θ5 = 0) θ6 is taken as `q6_hint`.
+pub fn inverse_kinematics(pose: &Isometry3<f64>, q6_hint: f64) -> Vec<[f64; 6]> {
+    let r = pose.rotation.to_rotation_matrix();
+    let (n, o, a) = (r.matrix().column(0).into_owned(), r.matrix().column(1).into_owned(), r.matrix().column(2).into_owned());
+    let p = pose.translation.vector;
+    let p5 = p - a * D6;
+    let rho = p5.x.hypot(p5.y);
+    let mut out = Vec::with_capacity(8);
+    if rho < D4.abs() {
+        return out;
+    }
+    let phi = p5.y.atan2(p5.x);
+    let s = (D4 / rho).asin();
+    for q1 in [phi + s, phi + std::f64::consts::PI - s] {
+        let (s1, c1) = q1.sin_cos();
+        let c5 = (p.x * s1 - p.y * c1 - D4) / D6;
+        if c5.abs() > 1.0 + 1e-9 {
+            continue;
+        }
+        let q5a = c5.clamp(-1.0, 1.0).acos();
+        for q5 in [q5a, -q5a] {
+            let s5 = q5.sin();
+            let q6 = if s5.abs() < 1e-10 { q6_hint } else { ((-o.x * s1 + o.y * c1) / s5).atan2((n.x * s1 - n.y * c1) / s5) };
+            let m = dh(q1, dh_row(0)).inverse() * pose * dh(q6, dh_row(5)).inverse() * dh(q5, dh_row(4)).inverse();
+            let (x, y) = (m.translation.x, m.translation.y);
+            let rm = m.rotation.to_rotation_matrix();
+            let q234 = rm[(1, 0)].atan2(rm[(0, 0)]);
+            let c3 = (x * x + y * y - A2 * A2 - A3 * A3) / (2.0 * A2 * A3);
+            if c3.abs() > 1.0 + 1e-9 {
+                continue;
+            }
+            let q3a = c3.clamp(-1.0, 1.0).acos();
+            for q3 in [q3a, -q3a] {
+                let q2 = y.atan2(x) - (A3 * q3.sin()).atan2(A2 + A3 * q3.cos());
+                let q4 = q234 - q2 - q3;
+                out.push([q1, q2, q3, q4, q5, q6].map(wrap));
+            }
+        }
+    }
+    out
+}
+
+/// The mounted arm.
+pub(crate) struct Ur5Arm {
+    /// Link bodies in URDF order (`base`, six moving links, `tool0`).
+    links: Vec<RigidBodyHandle>,
+    joints: [MultibodyJointHandle; 6],
+    limits: [[f64; 2]; 6],
+    targets: [f64; 6],
+}
+
+impl Ur5Arm {
+    /// Load the URDF and mount the arm's base at the scenario's pose, joints at 0 and held there.
+    pub(crate) fn mount(phys: &mut PhysicsWorld, u: &scenario::Ur5) -> Result<Ur5Arm, WorldError> {
+        let err = |reason: String| WorldError::Urdf { reason };
+        let base = Isometry3::from_parts(
+            Translation3::new(u.base_mm[0] * 1e-3, u.base_mm[1] * 1e-3, u.base_mm[2] * 1e-3),
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), u.base_yaw_deg.to_radians()),
+        );
+        let options = UrdfLoaderOptions {
+            make_roots_fixed: true,
+            squeeze_empty_fixed_links: false,
+            shift: to_pose(&base),
+            ..UrdfLoaderOptions::default()
+        };
+        let (robot, urdf) = UrdfRobot::from_str(UR5_URDF, options, std::path::Path::new(".")).map_err(|e| err(e.to_string()))?;
+        let limits: Vec<[f64; 2]> = urdf.joints.iter().filter(|j| j.joint_type != urdf_rs::JointType::Fixed).map(|j| [j.limit.lower, j.limit.upper]).collect();
+        let handles = robot.insert_using_multibody_joints(&mut phys.bodies, &mut phys.colliders, &mut phys.multibody_joints, UrdfMultibodyOptions::DISABLE_SELF_CONTACTS);
+        let moving: Vec<MultibodyJointHandle> = handles.joints.iter().take(6).filter_map(|j| j.joint).collect();
+        let (Ok(joints), Ok(limits)) = (<[MultibodyJointHandle; 6]>::try_from(moving), <[[f64; 2]; 6]>::try_from(limits)) else {
+            return Err(err("expected six revolute joints before tool0's fixed joint".into()));
+        };
+        let links = handles.links.iter().map(|l| l.body).collect();
+        let mut arm = Ur5Arm { links, joints, limits, targets: [0.0; 6] };
+        arm.drive(phys);
+        Ok(arm)
+    }
+
+    /// Set the joint position targets (checked against the URDF's limits).
+    pub(crate) fn set_targets(&mut self, q: [f64; 6]) -> Result<(), WorldError> {
+        for (i, (&v, [lo, hi])) in q.iter().zip(self.limits).enumerate() {
+            if !v.is_finite() {
+                return Err(WorldError::NonFinite { what: "UR5 joint target" });
+            }
+            if v < lo || v > hi {
+                return Err(WorldError::JointOutOfRange { joint: i + 1, target_deg: v.to_degrees(), min_deg: lo.to_degrees(), max_deg: hi.to_degrees() });
+            }
+        }
+        self.targets = q;
+        Ok(())
+    }
+
+    /// Write the targets into the joints' position motors.
+    pub(crate) fn drive(&mut self, phys: &mut PhysicsWorld) {
+        for (h, &t) in self.joints.iter().zip(&self.targets) {
+            if let Some((mb, id)) = phys.multibody_joints.get_mut(*h)
+                && let Some(link) = mb.link_mut(id)
+            {
+                link.joint.data.set_motor_position(JointAxis::AngX, t as Real, MOTOR_STIFFNESS, MOTOR_DAMPING);
+            }
+        }
+    }
+
+    /// The joint encoders, rad.
+    pub(crate) fn joint_positions(&self, phys: &PhysicsWorld) -> [f64; 6] {
+        self.joints.map(|h| phys.multibody_joints.get(h).and_then(|(mb, id)| mb.link(id)).map_or(f64::NAN, |l| l.joint.coords()[3] as f64))
+    }
+
+    /// Put the arm at joint angles `q` at rest (and make them the motors' targets).
+    pub(crate) fn teleport(&mut self, phys: &mut PhysicsWorld, q: [f64; 6]) -> Result<(), WorldError> {
+        self.set_targets(q)?;
+        let now = self.joint_positions(phys);
+        let ids: Vec<usize> = self.joints.iter().map(|h| phys.multibody_joints.get(*h).map(|(_, id)| id)).collect::<Option<_>>().ok_or(WorldError::NoArm)?;
+        let (mb, _) = phys.multibody_joints.get_mut(self.joints[0]).ok_or(WorldError::NoArm)?;
+        let mut disp = vec![0.0 as Real; mb.ndofs()];
+        for (i, id) in ids.into_iter().enumerate() {
+            if let Some(l) = mb.link(id) {
+                disp[l.assembly_id()] = (q[i] - now[i]) as Real;
+            }
+        }
+        mb.apply_displacements(&disp);
+        mb.generalized_velocity_mut().fill(0.0);
+        mb.forward_kinematics(&phys.bodies, false);
+        mb.update_rigid_bodies(&mut phys.bodies, false);
+        self.drive(phys);
+        Ok(())
+    }
+
+    /// tool0's pose in the cell frame.
+    pub(crate) fn tool0_pose(&self, phys: &PhysicsWorld) -> Isometry3<f64> {
+        self.links.last().map_or(Isometry3::identity(), |h| to_iso(phys.bodies[*h].position()))
+    }
+
+    /// Every link's pose in the cell frame, in URDF order.
+    pub(crate) fn link_poses(&self, phys: &PhysicsWorld) -> Vec<Isometry3<f64>> {
+        self.links.iter().map(|h| to_iso(phys.bodies[*h].position())).collect()
+    }
+
+    /// The base's pose in the cell frame.
+    pub(crate) fn base_pose(&self, phys: &PhysicsWorld) -> Isometry3<f64> {
+        to_iso(phys.bodies[self.links[0]].position())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn inverse_kinematics_returns_the_joint_vector_it_came_from() {
+        let qs = [[0.3, -1.2, 1.4, -0.5, 1.1, 0.7], [-2.0, -0.6, -1.9, 2.2, -0.8, -2.5], [1.0, -2.0, 0.5, 0.3, 2.0, 0.1]];
+        for q in qs {
+            let t = forward_kinematics(&q);
+            let sols = inverse_kinematics(&t, 0.0);
+            assert!(!sols.is_empty(), "{q:?}");
+            for s in &sols {
+                let e = forward_kinematics(s).inverse() * t;
+                assert!(e.translation.vector.norm() < 1e-9 && e.rotation.angle() < 1e-9, "{q:?} -> {s:?}");
+            }
+            assert!(sols.iter().any(|s| s.iter().zip(&q).all(|(a, b)| wrap(a - b).abs() < 1e-7)), "{q:?} not in {sols:?}");
+        }
+    }
+}
