@@ -64,12 +64,12 @@ pub(crate) struct BeltHooks {
 
 impl PhysicsHooks for BeltHooks {
     fn modify_solver_contacts(&self, ctx: &mut ContactModificationContext) {
-        // The solver drives the contact's relative tangent velocity (body 2 relative to body 1)
+        // The solver drives the contact's relative tangent velocity (body 1 relative to body 2)
         // toward `tangent_velocity`; the belt's surface moves with `velocity`.
         let v = if ctx.collider1 == self.belt {
-            -self.velocity
-        } else if ctx.collider2 == self.belt {
             self.velocity
+        } else if ctx.collider2 == self.belt {
+            -self.velocity
         } else {
             return;
         };

@@ -148,7 +148,7 @@ impl World {
         // (slop, prediction distance, sleep thresholds) to them.
         ip.length_unit = 0.1;
         // Stiff contacts: the default 30 Hz lets a resting part sink ~0.3 mm under gravity.
-        ip.contact_softness = SpringCoefficients::new(120.0, 10.0);
+        ip.contact_softness = SpringCoefficients::new(240.0, 10.0);
         ip.static_contact_softness = SpringCoefficients::new(240.0, 10.0);
         ip.num_solver_iterations = 4;
 

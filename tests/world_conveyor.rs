@@ -1,0 +1,54 @@
+//! The conveyor and its stations: belt speed, stopper, photo-eye, clamp.
+
+use celltwin::scenario::Scenario;
+use celltwin::world::{CellIo, Station, World};
+
+fn world(speed_mm_s: f64) -> World {
+    let mut s = Scenario::default_embedded().unwrap();
+    s.spec.conveyor.speed_mm_s = speed_mm_s;
+    World::for_trial(&s, 0).unwrap()
+}
+
+#[test]
+fn the_belt_carries_a_pallet_at_the_commanded_speed_within_one_percent() {
+    for v in [10.0, 25.0, 40.0] {
+        let mut w = world(v);
+        let mut port = w.port();
+        port.set_stopper(Station::Loading, false);
+        port.set_stopper(Station::Unloading, false);
+        w.add_pallet(-0.5, Some(0)).unwrap();
+        w.run_for(1.0);
+        let x0 = w.truth().pallets[0].pose.translation.x;
+        w.run_for(2.0);
+        let x1 = w.truth().pallets[0].pose.translation.x;
+        let measured = (x1 - x0) / 2.0 * 1e3;
+        eprintln!("belt {v} mm/s: pallet {measured:.4} mm/s ({:+.3} %)", (measured / v - 1.0) * 100.0);
+        assert!((measured / v - 1.0).abs() < 0.01, "{v} mm/s commanded, {measured} mm/s measured");
+    }
+}
+
+#[test]
+fn the_stopper_holds_a_pallet_at_the_loading_station_where_the_photo_eye_sees_it_and_the_clamp_holds_it() {
+    let mut w = world(40.0);
+    w.add_pallet(-0.2, Some(0)).unwrap();
+    assert!(!w.port().observe().io.loading.pallet_present);
+    w.run_for(6.0);
+    let io = w.port().observe().io;
+    assert!(io.loading.pallet_present && io.loading.stopper_up && !io.loading.clamped);
+    let t = w.truth();
+    let along = t.pallets[0].pose.translation.x - 0.6;
+    eprintln!("pallet stopped {:.3} mm from the loading station, speed {:.4} mm/s", along * 1e3, t.pallets[0].speed_m_s * 1e3);
+    assert!(along.abs() < 1e-3 && t.pallets[0].speed_m_s < 1e-4, "{along} m, {} m/s", t.pallets[0].speed_m_s);
+    let mut port = w.port();
+    port.set_clamp(Station::Loading, true);
+    port.set_stopper(Station::Loading, false);
+    assert!(port.observe().io.loading.clamped);
+    let x0 = w.truth().pallets[0].pose.translation.x;
+    w.run_for(1.0);
+    assert_eq!(w.truth().pallets[0].pose.translation.x, x0, "a clamped pallet stays still");
+    w.port().set_clamp(Station::Loading, false);
+    w.run_for(3.0);
+    let t = w.truth();
+    assert!(t.pallets[0].pose.translation.x > x0 + 0.08, "released, the pallet flows on: {}", t.pallets[0].pose.translation.x);
+    assert!(!w.port().observe().io.loading.pallet_present);
+}
