@@ -45,7 +45,8 @@ fn a_move_takes_the_trapezoidal_time_of_the_speed_and_acceleration_limits() {
     // 0.5 m at 1 m/s and 5 m/s²: 0.2 s up, 0.3 s cruising, 0.2 s down (seen to a step or two).
     eprintln!("0.5 m move: {t:.4} s (0.7 s expected)");
     assert!((t - 0.7).abs() <= 2.0 / 240.0, "{t}");
-    w.port().move_gantry(GantryTarget { z_m: 0.01, ..start }).unwrap();
+    let here = w.port().observe().gantry.position;
+    w.port().move_gantry(GantryTarget { z_m: 0.01, ..here }).unwrap();
     let t = settle(&mut w);
     // 10 mm is a triangle: 2·sqrt(0.01/5) s.
     assert!((t - 2.0 * (0.01f64 / 5.0).sqrt()).abs() <= 2.0 / 240.0, "{t}");
