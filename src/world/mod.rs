@@ -150,7 +150,10 @@ impl World {
         // Stiff contacts: the default 30 Hz lets a resting part sink ~0.3 mm under gravity.
         ip.contact_softness = SpringCoefficients::new(240.0, 10.0);
         ip.static_contact_softness = SpringCoefficients::new(240.0, 10.0);
-        ip.num_solver_iterations = 4;
+        // Eight iterations and warm-started joints keep a held part's fixed joint within ~25 µm
+        // under seed 000's accelerations (four let it sag ~0.13 mm).
+        ip.num_solver_iterations = 8;
+        ip.warmstart_joints = true;
 
         let belt = conveyor::Belt::build(&mut phys, spec);
         let stations = conveyor::StationDevice::build_both(&mut phys, spec, belt.body);

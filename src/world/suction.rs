@@ -10,7 +10,8 @@
 //! peak stays at or below the vacuum's pressure difference (for a centred grip this is exactly
 //! `required force × safety factor ≤ Δp × sealed area`); otherwise the seal breaks and it drops.
 //! While held, the part hangs from the head by a fixed joint at the relative pose it had when it
-//! sealed.
+//! sealed. A seal that broke stays broken until the vacuum is switched off and on again (the
+//! controller must re-place the cup: the twin does not model a cup catching a part in flight).
 
 use nalgebra::{Isometry3, Matrix2, Point3, Vector2, Vector3};
 use rapier3d::prelude::*;
@@ -64,6 +65,8 @@ pub(crate) struct SuctionHead {
     pub(crate) target: Option<usize>,
     pub(crate) joint: Option<ImpulseJointHandle>,
     pub(crate) drops: u32,
+    /// A seal broke since the vacuum was last switched on.
+    broken: bool,
 }
 
 impl SuctionHead {
@@ -89,11 +92,15 @@ impl SuctionHead {
             target: None,
             joint: None,
             drops: 0,
+            broken: false,
         }
     }
 
     /// Turn the vacuum on or off; off releases a held part.
     pub(crate) fn set_vacuum(&mut self, phys: &mut PhysicsWorld, on: bool) {
+        if on && !self.vacuum_on {
+            self.broken = false;
+        }
         self.vacuum_on = on;
         if !on {
             self.release(phys);
@@ -133,13 +140,14 @@ impl SuctionHead {
         if !self.holds(&motion, &frames[i], &frame_pose) {
             self.release(phys);
             self.drops += 1;
+            self.broken = true;
         }
     }
 
     /// After a step: with the vacuum on and nothing held, find which cups seal on which frame,
     /// and grip it if the force balance holds.
     pub(crate) fn update_seal(&mut self, phys: &mut PhysicsWorld, gantry: &Gantry, frames: &[FrameBody], t: f64) {
-        if !self.vacuum_on || self.joint.is_some() {
+        if !self.vacuum_on || self.broken || self.joint.is_some() {
             return;
         }
         let head = to_iso(phys.bodies[gantry.body].position());
