@@ -27,9 +27,9 @@ pub const D5: f64 = 0.09465;
 pub const D6: f64 = 0.0823;
 
 /// Joint position motor stiffness (acceleration-based model), 1/s².
-const MOTOR_STIFFNESS: Real = 1.0e5;
+const MOTOR_STIFFNESS: Real = 1.0e6;
 /// Joint position motor damping, 1/s.
-const MOTOR_DAMPING: Real = 1.0e3;
+const MOTOR_DAMPING: Real = 2.0e3;
 
 /// The `(a, alpha, d)` of DH row `i` (0-based).
 fn dh_row(i: usize) -> (f64, f64, f64) {
@@ -104,6 +104,8 @@ pub(crate) struct Ur5Arm {
     joints: [MultibodyJointHandle; 6],
     limits: [[f64; 2]; 6],
     targets: [f64; 6],
+    /// The targets changed since the motors were last written (the arm must wake).
+    moved: bool,
 }
 
 impl Ur5Arm {
@@ -128,7 +130,7 @@ impl Ur5Arm {
             return Err(err("expected six revolute joints before tool0's fixed joint".into()));
         };
         let links = handles.links.iter().map(|l| l.body).collect();
-        let mut arm = Ur5Arm { links, joints, limits, targets: [0.0; 6] };
+        let mut arm = Ur5Arm { links, joints, limits, targets: [0.0; 6], moved: true };
         arm.drive(phys);
         Ok(arm)
     }
@@ -144,11 +146,18 @@ impl Ur5Arm {
             }
         }
         self.targets = q;
+        self.moved = true;
         Ok(())
     }
 
-    /// Write the targets into the joints' position motors.
+    /// Write the targets into the joints' position motors (waking the arm if they changed).
     pub(crate) fn drive(&mut self, phys: &mut PhysicsWorld) {
+        if !std::mem::take(&mut self.moved) {
+            return;
+        }
+        for h in &self.links {
+            phys.wake_up(*h, true);
+        }
         for (h, &t) in self.joints.iter().zip(&self.targets) {
             if let Some((mb, id)) = phys.multibody_joints.get_mut(*h)
                 && let Some(link) = mb.link_mut(id)
@@ -177,7 +186,7 @@ impl Ur5Arm {
         }
         mb.apply_displacements(&disp);
         mb.generalized_velocity_mut().fill(0.0);
-        mb.forward_kinematics(&phys.bodies, false);
+        mb.forward_kinematics(&phys.bodies, true);
         mb.update_rigid_bodies(&mut phys.bodies, false);
         self.drive(phys);
         Ok(())
