@@ -114,7 +114,6 @@ pub struct World {
     pub(crate) phys: PhysicsWorld,
     pub(crate) rng: ChaCha8Rng,
     pub(crate) time_s: f64,
-    pub(crate) steps: u64,
     pub(crate) scenario: Scenario,
     pub(crate) belt: conveyor::Belt,
     pub(crate) stations: [conveyor::StationDevice; 2],
@@ -165,7 +164,6 @@ impl World {
             phys,
             rng,
             time_s: 0.0,
-            steps: 0,
             scenario: scenario.clone(),
             belt,
             stations,
@@ -279,7 +277,6 @@ impl World {
         let hooks = conveyor::BeltHooks { belt: self.belt.collider, velocity: self.belt.surface_velocity() };
         self.phys.step_with_events(&hooks, &());
         self.time_s = t_next;
-        self.steps += 1;
         self.suction.update_seal(&mut self.phys, &self.gantry, &self.frames, self.time_s);
         for s in &mut self.stations {
             s.sense(&self.phys, &self.pallets);

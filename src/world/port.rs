@@ -76,7 +76,14 @@ pub trait CellIo {
     fn observe(&self) -> Observation;
 }
 
-/// The port to a [`World`]: the only [`CellIo`] implementation. It borrows the world privately.
+/// The port to a [`World`]: the only [`CellIo`] implementation. It borrows the world privately,
+/// so pipeline code given a port (or a `&mut dyn CellIo`) has no path to a body pose:
+///
+/// ```compile_fail
+/// fn pipeline(port: &mut celltwin::world::CellPort<'_>) {
+///     let _truth = port.world.truth(); // error: field `world` is private
+/// }
+/// ```
 pub struct CellPort<'w> {
     world: &'w mut World,
 }
