@@ -52,3 +52,20 @@ fn the_stopper_holds_a_pallet_at_the_loading_station_where_the_photo_eye_sees_it
     assert!(t.pallets[0].pose.translation.x > x0 + 0.08, "released, the pallet flows on: {}", t.pallets[0].pose.translation.x);
     assert!(!w.port().observe().io.loading.pallet_present);
 }
+
+#[test]
+fn a_released_pallet_flows_to_the_unloading_station_and_trips_its_photo_eye() {
+    let mut w = world(40.0);
+    w.add_pallet(-0.1, None).unwrap();
+    w.run_for(4.0);
+    let mut port = w.port();
+    assert!(port.observe().io.loading.pallet_present && !port.observe().io.unloading.pallet_present);
+    port.set_stopper(Station::Loading, false);
+    w.run_for(12.0);
+    let io = w.port().observe().io;
+    assert!(!io.loading.pallet_present && io.unloading.pallet_present, "{io:?}");
+    let x = w.truth().pallets[0].pose.translation.x;
+    assert!((x - 1.0).abs() < 1e-3, "stopped at the unloading station (x = 1 m): {x}");
+    w.port().set_clamp(Station::Unloading, true);
+    assert!(w.port().observe().io.unloading.clamped && w.truth().pallets[0].clamped);
+}

@@ -208,9 +208,9 @@ impl Gantry {
             }
         }
         let offset_now = self.offset(t);
-        for i in 0..4 {
-            let (p, v, _) = self.axes[i].eval(t);
-            self.axes[i] = Profile::plan(t, p, v, goal[i], self.vmax[i], self.amax[i]);
+        for (i, axis) in self.axes.iter_mut().enumerate() {
+            let (p, v, _) = axis.eval(t);
+            *axis = Profile::plan(t, p, v, goal[i], self.vmax[i], self.amax[i]);
         }
         let r = self.repeatability_m;
         self.offset_from = offset_now;

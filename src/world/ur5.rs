@@ -178,7 +178,7 @@ impl Ur5Arm {
         let now = self.joint_positions(phys);
         let ids: Vec<usize> = self.joints.iter().map(|h| phys.multibody_joints.get(*h).map(|(_, id)| id)).collect::<Option<_>>().ok_or(WorldError::NoArm)?;
         let (mb, _) = phys.multibody_joints.get_mut(self.joints[0]).ok_or(WorldError::NoArm)?;
-        let mut disp = vec![0.0 as Real; mb.ndofs()];
+        let mut disp: Vec<Real> = vec![0.0; mb.ndofs()];
         for (i, id) in ids.into_iter().enumerate() {
             if let Some(l) = mb.link(id) {
                 disp[l.assembly_id()] = (q[i] - now[i]) as Real;
