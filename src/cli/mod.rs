@@ -4,6 +4,7 @@
 //! Exit codes: 0 ok, 1 acceptance thresholds not met, 2 bad input or internal error.
 
 mod check;
+mod render;
 
 use clap::{Parser, Subcommand};
 
@@ -24,6 +25,8 @@ pub struct Cli {
 pub enum Command {
     /// Validate a frame model or a scenario file; exit 0 if it is good, 2 with the problem if not.
     Check(check::CheckArgs),
+    /// Render a scenario's camera views as PNG files.
+    Render(render::RenderArgs),
 }
 
 /// Run the command line; returns the process exit code.
@@ -31,6 +34,7 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
     match cli.command {
         None => default_run(),
         Some(Command::Check(args)) => check::run(&args),
+        Some(Command::Render(args)) => render::run(&args),
     }
 }
 

@@ -1,1 +1,148 @@
-//! The `render` stage (see ARCHITECTURE.md).
+//! The `render` stage (see ARCHITECTURE.md): the cell as its cameras see it.
+//!
+//! A headless wgpu [`Renderer`] (a GPU, or Mesa's llvmpipe / lavapipe on a CPU-only machine)
+//! draws a [`Scene`] (mesh instances at cell-frame poses, lit by a ring light around the lens)
+//! through a pinhole [`Camera`] whose matrix K is exactly the one [`Camera::project`] uses, then
+//! a [`Sensor`] model adds lens distortion, defocus and Gaussian noise from the caller's RNG.
+//!
+//! Conventions: cell frame in metres, z up; camera frame OpenCV (x right, y down, z along the
+//! optical axis); pixel (0, 0) is the centre of the top-left pixel.
+//!
+//! Meshes are uploaded once ([`Renderer::upload`]); a scene is a plain list of instances,
+//! cheap to rebuild every frame.
+
+mod camera;
+mod gpu;
+mod mesh;
+mod sensor;
+mod views;
+
+use nalgebra::Isometry3;
+
+pub use camera::{Camera, Intrinsics};
+pub use gpu::{Antialiasing, BACKEND_ENV, DepthImage, Frame, MeshId, Renderer};
+pub use mesh::{MESH_SAGITTA_M, Mesh, Vertex};
+pub use sensor::Sensor;
+pub use views::{CellMeshes, cell_views, offline_camera, online_camera};
+
+use crate::scenario::{CameraSpec, Light};
+
+/// What can go wrong while rendering.
+#[derive(Debug, thiserror::Error)]
+pub enum RenderError {
+    /// No adapter (GPU or software rasteriser) was found.
+    #[error(
+        "no graphics adapter found for backends {backends}: install Mesa's software rasterisers, \
+         `apt-get install -y --no-install-recommends libegl1 libegl-mesa0 libgl1-mesa-dri` for GL \
+         or `apt-get install -y --no-install-recommends mesa-vulkan-drivers libvulkan1` for Vulkan"
+    )]
+    NoAdapter {
+        /// The backends that were searched.
+        backends: String,
+    },
+    /// `CELLTWIN_BACKEND` names no backend this build has.
+    #[error("{BACKEND_ENV}={value:?} is not a backend; expected `gl` or `vulkan`")]
+    UnknownBackend {
+        /// The variable's value.
+        value: String,
+    },
+    /// The device failed or was lost.
+    #[error("graphics device error: {message}")]
+    Device {
+        /// What wgpu said.
+        message: String,
+    },
+    /// The anti-aliasing setting is not one the renderer supports.
+    #[error("anti-aliasing msaa = {msaa}, supersample = {supersample}: expected msaa 1 or 4 and supersample 1 to 4")]
+    Antialiasing {
+        /// MSAA samples asked for.
+        msaa: u32,
+        /// Supersampling factor asked for.
+        supersample: u32,
+    },
+    /// The image size is empty or too large for the device.
+    #[error("a {width}×{height} image supersampled {supersample}× exceeds the device's {max}-pixel texture limit (or is empty)")]
+    Resolution {
+        /// Width asked for.
+        width: u32,
+        /// Height asked for.
+        height: u32,
+        /// Supersampling factor.
+        supersample: u32,
+        /// The device's largest texture side.
+        max: u32,
+    },
+    /// A mesh cannot be built or uploaded.
+    #[error("mesh `{name}`: {problem}")]
+    InvalidMesh {
+        /// Which mesh.
+        name: String,
+        /// What is wrong.
+        problem: String,
+    },
+    /// A scene instance refers to a mesh this renderer does not have.
+    #[error("scene instance {instance} refers to a mesh that was not uploaded to this renderer")]
+    UnknownMesh {
+        /// Index of the instance in the scene.
+        instance: usize,
+    },
+    /// A scene instance has a non-finite pose or albedo.
+    #[error("scene instance {instance} has a non-finite pose or albedo")]
+    NonFinite {
+        /// Index of the instance in the scene.
+        instance: usize,
+    },
+    /// The camera or the light cannot form an image.
+    #[error("cannot render this view: {problem}")]
+    BadView {
+        /// What is wrong.
+        problem: String,
+    },
+}
+
+/// The ring light around a camera's lens: point lights on a circle around the camera centre in
+/// the image plane, shining along the optical axis, plus uniform ambient light.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RingLight {
+    /// Intensity; 1 lights a white diffuse surface facing the lens at `working_distance_m` to
+    /// full scale.
+    pub intensity: f64,
+    /// Ring radius around the optical axis, m.
+    pub radius_m: f64,
+    /// Ambient light, fraction of full scale on a white surface.
+    pub ambient: f64,
+    /// Distance at which `intensity` is normalised, m.
+    pub working_distance_m: f64,
+}
+
+impl RingLight {
+    /// The scenario's ring light on a camera, normalised at the camera's working distance.
+    pub fn from_spec(light: &Light, camera: &CameraSpec) -> RingLight {
+        RingLight {
+            intensity: light.ring_intensity,
+            radius_m: light.ring_radius_mm * 1e-3,
+            ambient: light.ambient,
+            working_distance_m: camera.working_distance_mm * 1e-3,
+        }
+    }
+}
+
+/// One drawn object: an uploaded mesh at a cell-frame pose with a diffuse albedo.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Instance {
+    /// The mesh.
+    pub mesh: MeshId,
+    /// Pose of the mesh's frame in the cell frame.
+    pub pose_world_from_model: Isometry3<f64>,
+    /// Diffuse reflectance, 0–1.
+    pub albedo: f64,
+}
+
+/// What one camera frame shows: the instances and the light.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scene {
+    /// The objects.
+    pub instances: Vec<Instance>,
+    /// The ring light of the camera taking the picture.
+    pub light: RingLight,
+}

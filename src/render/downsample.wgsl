@@ -1,0 +1,28 @@
+// Supersampling resolve: each output pixel is the mean of the FACTOR × FACTOR block of render
+// pixels under it, and of all SAMPLES MSAA samples of each: an area-coverage box filter.
+// TEXTURE and LOAD are substituted for the single-sampled and the multisampled render target.
+
+const FACTOR: i32 = {FACTOR};
+const SAMPLES: i32 = {SAMPLES};
+
+@group(0) @binding(0) var scene: {TEXTURE};
+
+@vertex
+fn vs_fullscreen(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> {
+    let uv = vec2<f32>(f32((i << 1u) & 2u), f32(i & 2u));
+    return vec4<f32>(uv * 2.0 - 1.0, 0.0, 1.0);
+}
+
+@fragment
+fn fs_downsample(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
+    let base = vec2<i32>(pos.xy) * FACTOR;
+    var sum = 0.0;
+    for (var j = 0; j < FACTOR; j++) {
+        for (var i = 0; i < FACTOR; i++) {
+            for (var s = 0; s < SAMPLES; s++) {
+                sum += textureLoad(scene, base + vec2<i32>(i, j), {LOAD}).r;
+            }
+        }
+    }
+    return vec4<f32>(sum / f32(FACTOR * FACTOR * SAMPLES), 0.0, 0.0, 1.0);
+}

@@ -1,0 +1,631 @@
+//! The headless wgpu renderer: one device, its pipelines and the uploaded meshes, reused for every
+//! frame; render targets and readback buffers cached per resolution.
+
+use std::borrow::Cow;
+use std::sync::{Mutex, RwLock, mpsc};
+
+use bytemuck::{Pod, Zeroable};
+use image::{GrayImage, ImageBuffer, Luma};
+use rand::Rng;
+
+use super::camera::Camera;
+use super::mesh::{Mesh, Vertex};
+use super::sensor::{self, Sensor};
+use super::{RenderError, Scene};
+use crate::scenario::RenderSettings;
+
+/// Number of point lights that make up the ring light (must match `shade.wgsl`).
+const RING_LIGHTS: usize = 8;
+/// Near and far clipping distances along the optical axis, m.
+const NEAR_M: f64 = 0.01;
+const FAR_M: f64 = 100.0;
+/// Environment variable that pins the backend: `gl` or `vulkan`.
+pub const BACKEND_ENV: &str = "CELLTWIN_BACKEND";
+
+const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R8Unorm;
+/// The depth map's render target: the f32 bits of z, as GLES cannot render to R32Float.
+const DEPTH_COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;
+const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+
+/// A float depth map: z along the optical axis, m; 0 where no surface was hit.
+pub type DepthImage = ImageBuffer<Luma<f32>, Vec<f32>>;
+
+/// One rendered camera frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Frame {
+    /// The 8-bit monochrome image, after the sensor model.
+    pub image: GrayImage,
+    /// The depth map of the ideal (undistorted) camera, when it was asked for.
+    pub depth: Option<DepthImage>,
+}
+
+/// A mesh uploaded to the renderer; an index into its mesh table.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct MeshId(usize);
+
+/// How edges are anti-aliased: MSAA samples per pixel and a supersampling factor per axis.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Antialiasing {
+    /// MSAA samples per render pixel: 1 or 4.
+    pub msaa: u32,
+    /// Supersampling factor per axis, 1–4: the scene is rendered this much larger and
+    /// box-filtered down.
+    pub supersample: u32,
+}
+
+impl Antialiasing {
+    /// The setting of a scenario's `[render]` section.
+    pub fn from_settings(settings: &RenderSettings) -> Antialiasing {
+        Antialiasing { msaa: settings.msaa, supersample: settings.supersample }
+    }
+
+    /// Coverage samples per output pixel.
+    pub fn samples_per_pixel(&self) -> u32 {
+        self.msaa * self.supersample * self.supersample
+    }
+}
+
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+struct ViewUniform {
+    k: [f32; 4],
+    viewport: [f32; 4],
+    light: [f32; 4],
+    lights: [[f32; 4]; RING_LIGHTS],
+}
+
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+struct InstanceRaw {
+    camera_from_model: [[f32; 4]; 4],
+    albedo: f32,
+}
+
+struct GpuMesh {
+    vertices: wgpu::Buffer,
+    indices: wgpu::Buffer,
+    index_count: u32,
+}
+
+/// Render targets, and the buffer they are read back through, for one output resolution.
+struct Targets {
+    width: u32,
+    height: u32,
+    /// The scene is drawn here (supersampled size, MSAA samples).
+    scene_view: wgpu::TextureView,
+    scene_depth_view: wgpu::TextureView,
+    /// The MSAA resolve target, when there is MSAA without supersampling.
+    resolve_view: Option<wgpu::TextureView>,
+    /// The supersampling resolve pass's input and target, when supersampling.
+    downsample: Option<(wgpu::BindGroup, wgpu::TextureView)>,
+    /// The W × H single-sample texture read back.
+    output: wgpu::Texture,
+    readback: wgpu::Buffer,
+    depth: Option<DepthTargets>,
+}
+
+struct DepthTargets {
+    color: wgpu::Texture,
+    color_view: wgpu::TextureView,
+    depth_view: wgpu::TextureView,
+    readback: wgpu::Buffer,
+}
+
+/// What a frame needs on the GPU, used under one lock: the per-frame uniform and instance
+/// buffers and the per-resolution targets.
+struct FrameResources {
+    view_buffer: wgpu::Buffer,
+    view_bind_group: wgpu::BindGroup,
+    instance_buffer: wgpu::Buffer,
+    instance_capacity: usize,
+    instance_data: Vec<InstanceRaw>,
+    targets: Vec<Targets>,
+}
+
+/// The offscreen renderer. Build it once; upload meshes once; render many frames, from any
+/// number of threads (frames are rendered one at a time on the device, the sensor model runs in
+/// the caller's thread).
+pub struct Renderer {
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    adapter: wgpu::AdapterInfo,
+    antialiasing: Antialiasing,
+    shade_pipeline: wgpu::RenderPipeline,
+    depth_pipeline: wgpu::RenderPipeline,
+    downsample: Option<(wgpu::RenderPipeline, wgpu::BindGroupLayout)>,
+    meshes: RwLock<Vec<GpuMesh>>,
+    frame: Mutex<FrameResources>,
+}
+
+impl std::fmt::Debug for Renderer {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Renderer").field("adapter", &self.adapter_description()).field("antialiasing", &self.antialiasing).finish()
+    }
+}
+
+fn backends_from_env() -> Result<wgpu::Backends, RenderError> {
+    match std::env::var(BACKEND_ENV) {
+        Ok(value) => match value.to_ascii_lowercase().as_str() {
+            "gl" => Ok(wgpu::Backends::GL),
+            "vulkan" => Ok(wgpu::Backends::VULKAN),
+            _ => Err(RenderError::UnknownBackend { value }),
+        },
+        Err(_) => Ok(wgpu::Backends::from_env().unwrap_or(wgpu::Backends::VULKAN | wgpu::Backends::GL)),
+    }
+}
+
+/// Rank of an adapter: real GPUs first; among CPU rasterisers, GL (llvmpipe) before Vulkan
+/// (lavapipe), the faster of the two on the machines measured (see benches/render.rs).
+fn adapter_rank(info: &wgpu::AdapterInfo) -> (u8, u8) {
+    let kind = match info.device_type {
+        wgpu::DeviceType::DiscreteGpu => 0,
+        wgpu::DeviceType::IntegratedGpu => 1,
+        wgpu::DeviceType::VirtualGpu => 2,
+        wgpu::DeviceType::Other => 3,
+        wgpu::DeviceType::Cpu => 4,
+    };
+    let backend = if info.backend == wgpu::Backend::Gl { 0 } else { 1 };
+    (kind, backend)
+}
+
+fn padded_row_bytes(width: u32, bytes_per_pixel: u32) -> u32 {
+    let row = width * bytes_per_pixel;
+    row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT
+}
+
+impl Renderer {
+    /// Open a device on the best adapter present (or the one `CELLTWIN_BACKEND=gl|vulkan`, or
+    /// wgpu's `WGPU_BACKEND`, pins) and build the pipelines for `antialiasing`.
+    pub fn new(antialiasing: Antialiasing) -> Result<Renderer, RenderError> {
+        if ![1, 4].contains(&antialiasing.msaa) || !(1..=4).contains(&antialiasing.supersample) {
+            return Err(RenderError::Antialiasing { msaa: antialiasing.msaa, supersample: antialiasing.supersample });
+        }
+        let backends = backends_from_env()?;
+        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
+        desc.backends = backends;
+        desc.flags = wgpu::InstanceFlags::empty().with_env();
+        let instance = wgpu::Instance::new(desc);
+        let adapters = pollster::block_on(instance.enumerate_adapters(backends));
+        let adapter = adapters.into_iter().min_by_key(|a| adapter_rank(&a.get_info())).ok_or(RenderError::NoAdapter { backends: format!("{backends:?}") })?;
+        let adapter_info = adapter.get_info();
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("celltwin renderer"),
+            required_features: wgpu::Features::empty(),
+            required_limits: adapter.limits(),
+            experimental_features: wgpu::ExperimentalFeatures::disabled(),
+            memory_hints: wgpu::MemoryHints::Performance,
+            trace: wgpu::Trace::Off,
+        }))
+        .map_err(|e| RenderError::Device { message: e.to_string() })?;
+        Ok(Self::build(device, queue, adapter_info, antialiasing))
+    }
+
+    fn build(device: wgpu::Device, queue: wgpu::Queue, adapter: wgpu::AdapterInfo, antialiasing: Antialiasing) -> Renderer {
+        let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("shade.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(Cow::Borrowed(include_str!("shade.wgsl"))),
+        });
+        let view_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("view"),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+                ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Uniform, has_dynamic_offset: false, min_binding_size: None },
+                count: None,
+            }],
+        });
+        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("scene"),
+            bind_group_layouts: &[Some(&view_layout)],
+            immediate_size: 0,
+        });
+        let vertex_attributes = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3];
+        let instance_attributes = wgpu::vertex_attr_array![2 => Float32x4, 3 => Float32x4, 4 => Float32x4, 5 => Float32x4, 6 => Float32];
+        let buffers = [
+            Some(wgpu::VertexBufferLayout { array_stride: size_of::<Vertex>() as u64, step_mode: wgpu::VertexStepMode::Vertex, attributes: &vertex_attributes }),
+            Some(wgpu::VertexBufferLayout { array_stride: size_of::<InstanceRaw>() as u64, step_mode: wgpu::VertexStepMode::Instance, attributes: &instance_attributes }),
+        ];
+        let scene_pipeline = |label, entry, format, samples| {
+            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some(label),
+                layout: Some(&layout),
+                vertex: wgpu::VertexState { module: &shader, entry_point: Some("vs_scene"), compilation_options: Default::default(), buffers: &buffers },
+                primitive: wgpu::PrimitiveState { cull_mode: Some(wgpu::Face::Back), front_face: wgpu::FrontFace::Ccw, ..Default::default() },
+                depth_stencil: Some(wgpu::DepthStencilState {
+                    format: DEPTH_FORMAT,
+                    depth_write_enabled: Some(true),
+                    depth_compare: Some(wgpu::CompareFunction::Less),
+                    stencil: Default::default(),
+                    bias: Default::default(),
+                }),
+                multisample: wgpu::MultisampleState { count: samples, ..Default::default() },
+                fragment: Some(wgpu::FragmentState {
+                    module: &shader,
+                    entry_point: Some(entry),
+                    compilation_options: Default::default(),
+                    targets: &[Some(wgpu::ColorTargetState { format, blend: None, write_mask: wgpu::ColorWrites::RED })],
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
+        };
+        let shade_pipeline = scene_pipeline("shade", "fs_shade", COLOR_FORMAT, antialiasing.msaa);
+        let depth_pipeline = scene_pipeline("depth", "fs_depth", DEPTH_COLOR_FORMAT, 1);
+        let downsample = (antialiasing.supersample > 1).then(|| Self::downsample_pipeline(&device, antialiasing));
+        let view_buffer = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("view"),
+            size: size_of::<ViewUniform>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let view_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("view"),
+            layout: &view_layout,
+            entries: &[wgpu::BindGroupEntry { binding: 0, resource: view_buffer.as_entire_binding() }],
+        });
+        let frame = FrameResources {
+            view_buffer,
+            view_bind_group,
+            instance_buffer: Self::instance_buffer(&device, 0),
+            instance_capacity: 0,
+            instance_data: Vec::new(),
+            targets: Vec::new(),
+        };
+        Renderer { device, queue, adapter, antialiasing, shade_pipeline, depth_pipeline, downsample, meshes: RwLock::new(Vec::new()), frame: Mutex::new(frame) }
+    }
+
+    fn downsample_pipeline(device: &wgpu::Device, aa: Antialiasing) -> (wgpu::RenderPipeline, wgpu::BindGroupLayout) {
+        let multisampled = aa.msaa > 1;
+        let source = include_str!("downsample.wgsl")
+            .replace("{FACTOR}", &aa.supersample.to_string())
+            .replace("{SAMPLES}", &aa.msaa.to_string())
+            .replace("{TEXTURE}", if multisampled { "texture_multisampled_2d<f32>" } else { "texture_2d<f32>" })
+            .replace("{LOAD}", if multisampled { "s" } else { "0" });
+        let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some("downsample.wgsl"), source: wgpu::ShaderSource::Wgsl(Cow::Owned(source)) });
+        let bind_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("downsample"),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled,
+                },
+                count: None,
+            }],
+        });
+        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("downsample"),
+            bind_group_layouts: &[Some(&bind_layout)],
+            immediate_size: 0,
+        });
+        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("downsample"),
+            layout: Some(&layout),
+            vertex: wgpu::VertexState { module: &shader, entry_point: Some("vs_fullscreen"), compilation_options: Default::default(), buffers: &[] },
+            primitive: Default::default(),
+            depth_stencil: None,
+            multisample: Default::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &shader,
+                entry_point: Some("fs_downsample"),
+                compilation_options: Default::default(),
+                targets: &[Some(wgpu::ColorTargetState { format: COLOR_FORMAT, blend: None, write_mask: wgpu::ColorWrites::RED })],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        (pipeline, bind_layout)
+    }
+
+    fn instance_buffer(device: &wgpu::Device, capacity: usize) -> wgpu::Buffer {
+        device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("instances"),
+            size: (capacity.max(1) * size_of::<InstanceRaw>()) as u64,
+            usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        })
+    }
+
+    /// The adapter in use, e.g. `llvmpipe (LLVM 15.0.6, 256 bits) on Gl (Cpu)`.
+    pub fn adapter_description(&self) -> String {
+        format!("{} on {:?} ({:?})", self.adapter.name, self.adapter.backend, self.adapter.device_type)
+    }
+
+    /// The backend in use.
+    pub fn backend(&self) -> wgpu::Backend {
+        self.adapter.backend
+    }
+
+    /// The anti-aliasing the pipelines were built for.
+    pub fn antialiasing(&self) -> Antialiasing {
+        self.antialiasing
+    }
+
+    /// Upload a mesh once; instances refer to it by the returned id.
+    pub fn upload(&self, mesh: &Mesh) -> Result<MeshId, RenderError> {
+        if mesh.indices.is_empty() || mesh.indices.iter().any(|&i| i as usize >= mesh.vertices.len()) {
+            return Err(RenderError::InvalidMesh { name: "uploaded mesh".into(), problem: "no triangles, or an index past the vertices".into() });
+        }
+        use wgpu::util::DeviceExt;
+        let vertices = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("mesh vertices"),
+            contents: bytemuck::cast_slice(&mesh.vertices),
+            usage: wgpu::BufferUsages::VERTEX,
+        });
+        let indices = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("mesh indices"),
+            contents: bytemuck::cast_slice(&mesh.indices),
+            usage: wgpu::BufferUsages::INDEX,
+        });
+        let mut meshes = self.meshes.write().map_err(|_| poisoned())?;
+        meshes.push(GpuMesh { vertices, indices, index_count: mesh.indices.len() as u32 });
+        Ok(MeshId(meshes.len() - 1))
+    }
+
+    /// Render `scene` as `camera` sees it through `sensor`: the GPU draws the ideal pinhole image
+    /// (anti-aliased, gain applied), then the sensor model adds distortion, defocus and noise,
+    /// drawing from `rng`. With `with_depth`, a depth pass also produces the depth map.
+    pub fn render(&self, scene: &Scene, camera: &Camera, sensor: &Sensor, with_depth: bool, rng: &mut impl Rng) -> Result<Frame, RenderError> {
+        let mut frame = self.render_ideal(scene, camera, sensor.gain, with_depth)?;
+        sensor::apply(&mut frame.image, &camera.intrinsics, sensor, rng);
+        Ok(frame)
+    }
+
+    /// The GPU part of [`Renderer::render`]: the ideal, noise-free image with `gain` applied.
+    pub fn render_ideal(&self, scene: &Scene, camera: &Camera, gain: f64, with_depth: bool) -> Result<Frame, RenderError> {
+        let k = &camera.intrinsics;
+        let (width, height) = (k.width, k.height);
+        let max = self.device.limits().max_texture_dimension_2d;
+        let scale = self.antialiasing.supersample;
+        if width == 0 || height == 0 || width.saturating_mul(scale) > max || height.saturating_mul(scale) > max {
+            return Err(RenderError::Resolution { width, height, supersample: scale, max });
+        }
+        let uniform = view_uniform(scene, camera, gain)?;
+        let camera_from_world = camera.pose_world_from_camera.inverse();
+        let meshes = self.meshes.read().map_err(|_| poisoned())?;
+        let mut guard = self.frame.lock().map_err(|_| poisoned())?;
+        let res = &mut *guard;
+        res.instance_data.clear();
+        for (i, inst) in scene.instances.iter().enumerate() {
+            if inst.mesh.0 >= meshes.len() {
+                return Err(RenderError::UnknownMesh { instance: i });
+            }
+            let m = (camera_from_world * inst.pose_world_from_model).to_homogeneous();
+            if !m.iter().all(|v| v.is_finite()) || !inst.albedo.is_finite() {
+                return Err(RenderError::NonFinite { instance: i });
+            }
+            let mut cols = [[0.0f32; 4]; 4];
+            for (c, col) in cols.iter_mut().enumerate() {
+                *col = [0, 1, 2, 3].map(|r| m[(r, c)] as f32);
+            }
+            res.instance_data.push(InstanceRaw { camera_from_model: cols, albedo: inst.albedo as f32 });
+        }
+        if res.instance_data.len() > res.instance_capacity {
+            res.instance_capacity = res.instance_data.len().next_power_of_two();
+            res.instance_buffer = Self::instance_buffer(&self.device, res.instance_capacity);
+        }
+        let ti = match res.targets.iter().position(|t| t.width == width && t.height == height) {
+            Some(i) => i,
+            None => {
+                res.targets.push(self.targets(width, height));
+                res.targets.len() - 1
+            }
+        };
+        if with_depth && res.targets[ti].depth.is_none() {
+            res.targets[ti].depth = Some(self.depth_targets(width, height));
+        }
+        self.queue.write_buffer(&res.view_buffer, 0, bytemuck::bytes_of(&uniform));
+        if !res.instance_data.is_empty() {
+            self.queue.write_buffer(&res.instance_buffer, 0, bytemuck::cast_slice(&res.instance_data));
+        }
+        let t = &res.targets[ti];
+        let mut encoder = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame") });
+        self.draw_scene(&mut encoder, res, &meshes, scene, &self.shade_pipeline, &t.scene_view, t.resolve_view.as_ref(), &t.scene_depth_view);
+        if let (Some((pipeline, _)), Some((bind_group, view))) = (&self.downsample, &t.downsample) {
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("downsample"),
+                color_attachments: &[Some(color_attachment(view, None))],
+                depth_stencil_attachment: None,
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(0, bind_group, &[]);
+            pass.draw(0..3, 0..1);
+        }
+        copy_to_buffer(&mut encoder, &t.output, &t.readback, width, height, 1);
+        if let Some(d) = &t.depth {
+            if with_depth {
+                self.draw_scene(&mut encoder, res, &meshes, scene, &self.depth_pipeline, &d.color_view, None, &d.depth_view);
+                copy_to_buffer(&mut encoder, &d.color, &d.readback, width, height, 4);
+            }
+        }
+        let submission = self.queue.submit([encoder.finish()]);
+        let image_bytes = self.read_back(&t.readback, submission.clone(), width, height, 1)?;
+        let image = GrayImage::from_raw(width, height, image_bytes).ok_or(RenderError::Device { message: "short image readback".into() })?;
+        let depth = match (&t.depth, with_depth) {
+            (Some(d), true) => {
+                let bytes = self.read_back(&d.readback, submission, width, height, 4)?;
+                let values: Vec<f32> = bytes.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
+                Some(DepthImage::from_raw(width, height, values).ok_or(RenderError::Device { message: "short depth readback".into() })?)
+            }
+            _ => None,
+        };
+        Ok(Frame { image, depth })
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn draw_scene(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        res: &FrameResources,
+        meshes: &[GpuMesh],
+        scene: &Scene,
+        pipeline: &wgpu::RenderPipeline,
+        color: &wgpu::TextureView,
+        resolve: Option<&wgpu::TextureView>,
+        depth: &wgpu::TextureView,
+    ) {
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("scene"),
+            color_attachments: &[Some(color_attachment(color, resolve))],
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: depth,
+                depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Discard }),
+                stencil_ops: None,
+            }),
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        pass.set_pipeline(pipeline);
+        pass.set_bind_group(0, &res.view_bind_group, &[]);
+        let stride = size_of::<InstanceRaw>() as u64;
+        for (i, inst) in scene.instances.iter().enumerate() {
+            let mesh = &meshes[inst.mesh.0];
+            pass.set_vertex_buffer(0, mesh.vertices.slice(..));
+            pass.set_vertex_buffer(1, res.instance_buffer.slice(i as u64 * stride..(i as u64 + 1) * stride));
+            pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
+            pass.draw_indexed(0..mesh.index_count, 0, 0..1);
+        }
+    }
+
+    /// Wait for `submission`, then copy the rows of a mapped readback buffer without their padding.
+    fn read_back(&self, buffer: &wgpu::Buffer, submission: wgpu::SubmissionIndex, width: u32, height: u32, bytes_per_pixel: u32) -> Result<Vec<u8>, RenderError> {
+        let (tx, rx) = mpsc::channel();
+        buffer.slice(..).map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        self.device
+            .poll(wgpu::PollType::Wait { submission_index: Some(submission), timeout: None })
+            .map_err(|e| RenderError::Device { message: e.to_string() })?;
+        rx.recv()
+            .map_err(|e| RenderError::Device { message: e.to_string() })?
+            .map_err(|e| RenderError::Device { message: e.to_string() })?;
+        let row = (width * bytes_per_pixel) as usize;
+        let padded = padded_row_bytes(width, bytes_per_pixel) as usize;
+        let mut out = Vec::with_capacity(row * height as usize);
+        {
+            let view = buffer.slice(..).get_mapped_range().map_err(|e| RenderError::Device { message: e.to_string() })?;
+            for r in view.chunks_exact(padded).take(height as usize) {
+                out.extend_from_slice(&r[..row]);
+            }
+        }
+        buffer.unmap();
+        Ok(out)
+    }
+
+    fn texture(&self, label: &str, width: u32, height: u32, samples: u32, format: wgpu::TextureFormat, usage: wgpu::TextureUsages) -> wgpu::Texture {
+        self.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some(label),
+            size: wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+            mip_level_count: 1,
+            sample_count: samples,
+            dimension: wgpu::TextureDimension::D2,
+            format,
+            usage,
+            view_formats: &[],
+        })
+    }
+
+    fn readback_buffer(&self, width: u32, height: u32, bytes_per_pixel: u32) -> wgpu::Buffer {
+        self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("readback"),
+            size: padded_row_bytes(width, bytes_per_pixel) as u64 * height as u64,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        })
+    }
+
+    fn targets(&self, width: u32, height: u32) -> Targets {
+        use wgpu::TextureUsages as U;
+        let Antialiasing { msaa, supersample } = self.antialiasing;
+        let (sw, sh) = (width * supersample, height * supersample);
+        let scene_usage = match (msaa, supersample) {
+            (1, 1) => U::RENDER_ATTACHMENT | U::COPY_SRC,
+            (_, 1) => U::RENDER_ATTACHMENT,
+            _ => U::RENDER_ATTACHMENT | U::TEXTURE_BINDING,
+        };
+        let scene = self.texture("scene", sw, sh, msaa, COLOR_FORMAT, scene_usage);
+        let scene_view = scene.create_view(&Default::default());
+        let scene_depth_view = self.texture("scene depth", sw, sh, msaa, DEPTH_FORMAT, U::RENDER_ATTACHMENT).create_view(&Default::default());
+        let (output, resolve_view, downsample) = if supersample > 1 {
+            let output = self.texture("output", width, height, 1, COLOR_FORMAT, U::RENDER_ATTACHMENT | U::COPY_SRC);
+            let view = output.create_view(&Default::default());
+            let layout = &self.downsample.as_ref().expect("a supersampling renderer has the downsample pipeline").1;
+            let bind_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("downsample"),
+                layout,
+                entries: &[wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(&scene_view) }],
+            });
+            (output, None, Some((bind_group, view)))
+        } else if msaa > 1 {
+            let output = self.texture("resolve", width, height, 1, COLOR_FORMAT, U::RENDER_ATTACHMENT | U::COPY_SRC);
+            let view = output.create_view(&Default::default());
+            (output, Some(view), None)
+        } else {
+            (scene, None, None)
+        };
+        Targets { width, height, scene_view, scene_depth_view, resolve_view, downsample, output, readback: self.readback_buffer(width, height, 1), depth: None }
+    }
+
+    fn depth_targets(&self, width: u32, height: u32) -> DepthTargets {
+        use wgpu::TextureUsages as U;
+        let color = self.texture("depth map", width, height, 1, DEPTH_COLOR_FORMAT, U::RENDER_ATTACHMENT | U::COPY_SRC);
+        let color_view = color.create_view(&Default::default());
+        let depth_view = self.texture("depth map z-buffer", width, height, 1, DEPTH_FORMAT, U::RENDER_ATTACHMENT).create_view(&Default::default());
+        DepthTargets { color, color_view, depth_view, readback: self.readback_buffer(width, height, 4) }
+    }
+}
+
+fn poisoned() -> RenderError {
+    RenderError::Device { message: "another thread panicked while rendering".into() }
+}
+
+fn color_attachment<'a>(view: &'a wgpu::TextureView, resolve: Option<&'a wgpu::TextureView>) -> wgpu::RenderPassColorAttachment<'a> {
+    wgpu::RenderPassColorAttachment {
+        view,
+        depth_slice: None,
+        resolve_target: resolve,
+        ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT), store: wgpu::StoreOp::Store },
+    }
+}
+
+fn copy_to_buffer(encoder: &mut wgpu::CommandEncoder, texture: &wgpu::Texture, buffer: &wgpu::Buffer, width: u32, height: u32, bytes_per_pixel: u32) {
+    encoder.copy_texture_to_buffer(
+        wgpu::TexelCopyTextureInfo { texture, mip_level: 0, origin: wgpu::Origin3d::ZERO, aspect: wgpu::TextureAspect::All },
+        wgpu::TexelCopyBufferInfo {
+            buffer,
+            layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(padded_row_bytes(width, bytes_per_pixel)), rows_per_image: Some(height) },
+        },
+        wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+    );
+}
+
+/// The uniform block of one view: the camera's K, the clip range and the ring light in the
+/// camera frame, normalised so that intensity 1 lights a white surface facing the lens at the
+/// working distance to full scale.
+fn view_uniform(scene: &Scene, camera: &Camera, gain: f64) -> Result<ViewUniform, RenderError> {
+    let k = &camera.intrinsics;
+    let light = &scene.light;
+    let values = [k.fx, k.fy, k.cx, k.cy, gain, light.intensity, light.radius_m, light.ambient, light.working_distance_m];
+    if !values.iter().all(|v| v.is_finite()) || k.fx <= 0.0 || k.fy <= 0.0 || light.working_distance_m <= 0.0 || light.radius_m < 0.0 {
+        return Err(RenderError::BadView { problem: format!("intrinsics {k:?}, gain {gain}, light {light:?}") });
+    }
+    let wd = light.working_distance_m;
+    let d2 = light.radius_m * light.radius_m + wd * wd;
+    let reference = RING_LIGHTS as f64 * wd * wd / (d2 * d2);
+    let lights = std::array::from_fn(|i| {
+        let a = std::f64::consts::TAU * i as f64 / RING_LIGHTS as f64;
+        [(light.radius_m * a.cos()) as f32, (light.radius_m * a.sin()) as f32, 0.0, 0.0]
+    });
+    Ok(ViewUniform {
+        k: [k.fx as f32, k.fy as f32, (k.cx + 0.5) as f32, (k.cy + 0.5) as f32],
+        viewport: [(2.0 / k.width as f64) as f32, (2.0 / k.height as f64) as f32, NEAR_M as f32, FAR_M as f32],
+        light: [light.ambient as f32, (light.intensity / reference) as f32, gain as f32, 0.0],
+        lights,
+    })
+}

@@ -1,0 +1,200 @@
+//! Triangle meshes built on the CPU: a frame model extruded into a solid with through-holes, and
+//! the boxes of the belt, the pallet and the offline stand.
+//!
+//! Meshes are model-local, in metres, with z up from the bottom face (the frame-model
+//! convention). Every face has its own vertices (flat normals), triangles are counter-clockwise
+//! seen from outside the solid.
+
+use bytemuck::{Pod, Zeroable};
+
+use super::RenderError;
+use crate::geom::{P2, Polygon, Shape};
+use crate::scenario::{FrameModel, Pallet};
+
+/// Chord error of tessellated curves, m. 2 µm is 0.024 px for the default offline camera
+/// (0.0844 mm/px), half the 0.05 px silhouette budget.
+pub const MESH_SAGITTA_M: f64 = 2e-6;
+
+/// Relative area mismatch above which a triangulation counts as failed.
+const AREA_TOLERANCE: f64 = 1e-6;
+
+/// A vertex as the GPU reads it.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct Vertex {
+    /// Model-local position, m.
+    pub position: [f32; 3],
+    /// Outward unit normal.
+    pub normal: [f32; 3],
+}
+
+/// An indexed triangle mesh.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Mesh {
+    /// Vertices.
+    pub vertices: Vec<Vertex>,
+    /// Triangles, three indices each, counter-clockwise seen from outside.
+    pub indices: Vec<u32>,
+}
+
+impl Mesh {
+    /// The solid of a frame model: top and bottom faces with the holes cut out, the outline's
+    /// wall and every hole's wall, from z = 0 to the thickness.
+    pub fn frame(model: &FrameModel) -> Result<Mesh, RenderError> {
+        let outline = model.outline.to_polygon(MESH_SAGITTA_M);
+        let holes: Vec<Polygon> = model.holes.iter().map(|h| h.to_polygon(MESH_SAGITTA_M)).collect();
+        Mesh::extruded(&model.name, &outline, &holes, 0.0, model.thickness_m)
+    }
+
+    /// A box of `size` (m) centred on the origin in x/y, from z = 0 to `size[2]`.
+    pub fn cuboid(size: [f64; 3]) -> Result<Mesh, RenderError> {
+        let rect = rectangle(size[0], size[1]);
+        Mesh::extruded("box", &rect, &[], 0.0, size[2])
+    }
+
+    /// The in-process pallet: a slab with a shallow rectangular pocket in its top, centred on the
+    /// origin, from z = 0 to its height. The pocket floor is at `height − pocket_depth`.
+    pub fn pallet(pallet: &Pallet) -> Result<Mesh, RenderError> {
+        let [l, w, h] = pallet.size_mm.map(|v| v * 1e-3);
+        let floor = h - pallet.pocket_depth_mm * 1e-3;
+        let outer = rectangle(l, w);
+        let mut mesh = Mesh::extruded("pallet", &outer, &[], 0.0, floor)?;
+        if floor < h {
+            let pocket = rectangle(pallet.pocket_mm[0] * 1e-3, pallet.pocket_mm[1] * 1e-3);
+            mesh.append(Mesh::extruded("pallet rim", &outer, &[pocket], floor, h)?);
+        }
+        Ok(mesh)
+    }
+
+    /// A prism between `z0` and `z1` whose cross-section is `outline` minus `holes`. `name` labels
+    /// a triangulation failure.
+    pub fn extruded(name: &str, outline: &Polygon, holes: &[Polygon], z0: f64, z1: f64) -> Result<Mesh, RenderError> {
+        let invalid = |problem: String| RenderError::InvalidMesh { name: name.to_string(), problem };
+        if !(z1 > z0) {
+            return Err(invalid(format!("height {z0}..{z1} m is empty")));
+        }
+        let rings: Vec<Polygon> = std::iter::once(outline).chain(holes).map(Polygon::counter_clockwise).collect();
+        if let Some(ring) = rings.iter().find(|r| r.points.len() < 3 || r.area() <= 0.0) {
+            return Err(invalid(format!("a boundary of {} points has no area", ring.points.len())));
+        }
+        let flat: Vec<[f64; 2]> = rings.iter().flat_map(|r| r.points.iter().map(|p| [p.x, p.y])).collect();
+        let mut hole_starts = Vec::with_capacity(holes.len());
+        let mut start = rings[0].points.len() as u32;
+        for r in &rings[1..] {
+            hole_starts.push(start);
+            start += r.points.len() as u32;
+        }
+        let mut triangles: Vec<u32> = Vec::new();
+        earcut::Earcut::new().earcut(flat.iter().copied(), &hole_starts, &mut triangles);
+
+        let mut mesh = Mesh::default();
+        let expected = rings[0].area() - rings[1..].iter().map(Polygon::area).sum::<f64>();
+        let mut covered = 0.0;
+        for z in [z1, z0] {
+            let up = z == z1;
+            let base = mesh.vertices.len() as u32;
+            let normal = [0.0, 0.0, if up { 1.0 } else { -1.0 }];
+            mesh.vertices.extend(flat.iter().map(|p| vertex([p[0], p[1], z], normal)));
+            for t in triangles.chunks_exact(3) {
+                let [a, b, c] = [t[0], t[1], t[2]];
+                let area = signed_area(flat[a as usize], flat[b as usize], flat[c as usize]);
+                if up {
+                    covered += area.abs();
+                }
+                // Counter-clockwise seen from outside: from above for the top, from below for the bottom.
+                let (b, c) = if (area > 0.0) == up { (b, c) } else { (c, b) };
+                mesh.indices.extend([base + a, base + b, base + c]);
+            }
+        }
+        if (covered - expected).abs() > AREA_TOLERANCE * expected {
+            return Err(invalid(format!("triangulated area {covered:.3e} m² differs from the cross-section's {expected:.3e} m²")));
+        }
+        // The outline's wall faces out of the ring, a hole's wall into the hole.
+        for (i, ring) in rings.iter().enumerate() {
+            mesh.push_wall(ring, z0, z1, i == 0);
+        }
+        Ok(mesh)
+    }
+
+    /// The side wall of a counter-clockwise ring, facing away from its inside when `outward`,
+    /// towards it otherwise.
+    fn push_wall(&mut self, ring: &Polygon, z0: f64, z1: f64, outward: bool) {
+        for (a, b) in ring.edges() {
+            let (a, b) = if outward { (a, b) } else { (b, a) };
+            let d = b - a;
+            let len = d.norm();
+            if len == 0.0 {
+                continue;
+            }
+            // Going counter-clockwise along the boundary, the outside is on the right.
+            let normal = [(d.y / len) as f32, (-d.x / len) as f32, 0.0];
+            let base = self.vertices.len() as u32;
+            for (p, z) in [(a, z0), (b, z0), (b, z1), (a, z1)] {
+                self.vertices.push(vertex([p.x, p.y, z], normal));
+            }
+            self.indices.extend([base, base + 1, base + 2, base, base + 2, base + 3]);
+        }
+    }
+
+    /// Add another mesh's triangles to this one.
+    pub fn append(&mut self, other: Mesh) {
+        let base = self.vertices.len() as u32;
+        self.vertices.extend(other.vertices);
+        self.indices.extend(other.indices.into_iter().map(|i| i + base));
+    }
+
+    /// Number of triangles.
+    pub fn triangle_count(&self) -> usize {
+        self.indices.len() / 3
+    }
+}
+
+fn vertex(p: [f64; 3], normal: [f32; 3]) -> Vertex {
+    Vertex { position: p.map(|v| v as f32), normal }
+}
+
+fn signed_area(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> f64 {
+    ((b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1])) / 2.0
+}
+
+fn rectangle(length: f64, width: f64) -> Polygon {
+    Shape::Rect { center: P2::origin(), size: [length, width], angle: 0.0, corner_radius: 0.0 }.to_polygon(f64::INFINITY)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::Scenario;
+
+    /// Twice the volume enclosed by a closed mesh (divergence theorem); its sign says whether the
+    /// triangles face outwards.
+    fn volume(mesh: &Mesh) -> f64 {
+        mesh.indices
+            .chunks_exact(3)
+            .map(|t| {
+                let [a, b, c] = [t[0], t[1], t[2]].map(|i| nalgebra::Vector3::from(mesh.vertices[i as usize].position.map(f64::from)));
+                a.dot(&b.cross(&c)) / 6.0
+            })
+            .sum()
+    }
+
+    #[test]
+    fn frame_solid_encloses_the_material_volume_facing_outwards() {
+        let s = Scenario::default_embedded().unwrap();
+        let model = &s.frames[0];
+        let mesh = Mesh::frame(model).unwrap();
+        let expected = model.material_area_m2() * model.thickness_m;
+        let v = volume(&mesh);
+        assert!((v - expected).abs() < 1e-4 * expected, "volume {v} vs {expected}");
+        assert!(mesh.triangle_count() < 20_000, "{} triangles", mesh.triangle_count());
+    }
+
+    #[test]
+    fn pallet_volume_is_the_slab_minus_the_pocket() {
+        let p = Pallet::default();
+        let mesh = Mesh::pallet(&p).unwrap();
+        let [l, w, h] = p.size_mm.map(|v| v * 1e-3);
+        let pocket = p.pocket_mm[0] * p.pocket_mm[1] * p.pocket_depth_mm * 1e-9;
+        assert!((volume(&mesh) - (l * w * h - pocket)).abs() < 1e-9);
+    }
+}
