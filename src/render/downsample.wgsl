@@ -1,11 +1,9 @@
 // Supersampling resolve: each output pixel is the mean of the FACTOR × FACTOR block of render
-// pixels under it, and of all SAMPLES MSAA samples of each: an area-coverage box filter.
-// TEXTURE and LOAD are substituted for the single-sampled and the multisampled render target.
+// pixels under it (already MSAA-resolved): an area-coverage box filter. FACTOR is substituted.
 
 const FACTOR: i32 = {FACTOR};
-const SAMPLES: i32 = {SAMPLES};
 
-@group(0) @binding(0) var scene: {TEXTURE};
+@group(0) @binding(0) var scene: texture_2d<f32>;
 
 @vertex
 fn vs_fullscreen(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> {
@@ -19,10 +17,8 @@ fn fs_downsample(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
     var sum = 0.0;
     for (var j = 0; j < FACTOR; j++) {
         for (var i = 0; i < FACTOR; i++) {
-            for (var s = 0; s < SAMPLES; s++) {
-                sum += textureLoad(scene, base + vec2<i32>(i, j), {LOAD}).r;
-            }
+            sum += textureLoad(scene, base + vec2<i32>(i, j), 0).r;
         }
     }
-    return vec4<f32>(sum / f32(FACTOR * FACTOR * SAMPLES), 0.0, 0.0, 1.0);
+    return vec4<f32>(sum / f32(FACTOR * FACTOR), 0.0, 0.0, 1.0);
 }

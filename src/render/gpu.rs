@@ -14,8 +14,6 @@ use super::sensor::{self, Sensor};
 use super::{RenderError, Scene};
 use crate::scenario::RenderSettings;
 
-/// Number of point lights that make up the ring light (must match `shade.wgsl`).
-const RING_LIGHTS: usize = 8;
 /// Near and far clipping distances along the optical axis, m.
 const NEAR_M: f64 = 0.01;
 const FAR_M: f64 = 100.0;
@@ -71,7 +69,6 @@ struct ViewUniform {
     k: [f32; 4],
     viewport: [f32; 4],
     light: [f32; 4],
-    lights: [[f32; 4]; RING_LIGHTS],
 }
 
 #[repr(C)]
@@ -94,7 +91,7 @@ struct Targets {
     /// The scene is drawn here (supersampled size, MSAA samples).
     scene_view: wgpu::TextureView,
     scene_depth_view: wgpu::TextureView,
-    /// The MSAA resolve target, when there is MSAA without supersampling.
+    /// The MSAA resolve target (supersampled size), when there is MSAA.
     resolve_view: Option<wgpu::TextureView>,
     /// The supersampling resolve pass's input and target, when supersampling.
     downsample: Option<(wgpu::BindGroup, wgpu::TextureView)>,
@@ -275,12 +272,7 @@ impl Renderer {
     }
 
     fn downsample_pipeline(device: &wgpu::Device, aa: Antialiasing) -> (wgpu::RenderPipeline, wgpu::BindGroupLayout) {
-        let multisampled = aa.msaa > 1;
-        let source = include_str!("downsample.wgsl")
-            .replace("{FACTOR}", &aa.supersample.to_string())
-            .replace("{SAMPLES}", &aa.msaa.to_string())
-            .replace("{TEXTURE}", if multisampled { "texture_multisampled_2d<f32>" } else { "texture_2d<f32>" })
-            .replace("{LOAD}", if multisampled { "s" } else { "0" });
+        let source = include_str!("downsample.wgsl").replace("{FACTOR}", &aa.supersample.to_string());
         let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some("downsample.wgsl"), source: wgpu::ShaderSource::Wgsl(Cow::Owned(source)) });
         let bind_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("downsample"),
@@ -290,7 +282,7 @@ impl Renderer {
                 ty: wgpu::BindingType::Texture {
                     sample_type: wgpu::TextureSampleType::Float { filterable: false },
                     view_dimension: wgpu::TextureViewDimension::D2,
-                    multisampled,
+                    multisampled: false,
                 },
                 count: None,
             }],
@@ -437,11 +429,9 @@ impl Renderer {
             pass.draw(0..3, 0..1);
         }
         copy_to_buffer(&mut encoder, &t.output, &t.readback, width, height, 1);
-        if let Some(d) = &t.depth {
-            if with_depth {
-                self.draw_scene(&mut encoder, res, &meshes, scene, &self.depth_pipeline, &d.color_view, None, &d.depth_view);
-                copy_to_buffer(&mut encoder, &d.color, &d.readback, width, height, 4);
-            }
+        if let (Some(d), true) = (&t.depth, with_depth) {
+            self.draw_scene(&mut encoder, res, &meshes, scene, &self.depth_pipeline, &d.color_view, None, &d.depth_view);
+            copy_to_buffer(&mut encoder, &d.color, &d.readback, width, height, 4);
         }
         let submission = self.queue.submit([encoder.finish()]);
         let image_bytes = self.read_back(&t.readback, submission.clone(), width, height, 1)?;
@@ -544,30 +534,31 @@ impl Renderer {
         use wgpu::TextureUsages as U;
         let Antialiasing { msaa, supersample } = self.antialiasing;
         let (sw, sh) = (width * supersample, height * supersample);
-        let scene_usage = match (msaa, supersample) {
-            (1, 1) => U::RENDER_ATTACHMENT | U::COPY_SRC,
-            (_, 1) => U::RENDER_ATTACHMENT,
-            _ => U::RENDER_ATTACHMENT | U::TEXTURE_BINDING,
-        };
-        let scene = self.texture("scene", sw, sh, msaa, COLOR_FORMAT, scene_usage);
+        // The single-sampled render is read back directly, or box-filtered down when supersampling.
+        let single_usage = if supersample > 1 { U::RENDER_ATTACHMENT | U::TEXTURE_BINDING } else { U::RENDER_ATTACHMENT | U::COPY_SRC };
+        let scene = self.texture("scene", sw, sh, msaa, COLOR_FORMAT, if msaa > 1 { U::RENDER_ATTACHMENT } else { single_usage });
         let scene_view = scene.create_view(&Default::default());
         let scene_depth_view = self.texture("scene depth", sw, sh, msaa, DEPTH_FORMAT, U::RENDER_ATTACHMENT).create_view(&Default::default());
-        let (output, resolve_view, downsample) = if supersample > 1 {
-            let output = self.texture("output", width, height, 1, COLOR_FORMAT, U::RENDER_ATTACHMENT | U::COPY_SRC);
-            let view = output.create_view(&Default::default());
-            let layout = &self.downsample.as_ref().expect("a supersampling renderer has the downsample pipeline").1;
-            let bind_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("downsample"),
-                layout,
-                entries: &[wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(&scene_view) }],
-            });
-            (output, None, Some((bind_group, view)))
-        } else if msaa > 1 {
-            let output = self.texture("resolve", width, height, 1, COLOR_FORMAT, U::RENDER_ATTACHMENT | U::COPY_SRC);
-            let view = output.create_view(&Default::default());
-            (output, Some(view), None)
+        let (single, resolve_view) = if msaa > 1 {
+            let resolved = self.texture("resolve", sw, sh, 1, COLOR_FORMAT, single_usage);
+            let view = resolved.create_view(&Default::default());
+            (resolved, Some(view))
         } else {
-            (scene, None, None)
+            (scene, None)
+        };
+        let (output, downsample) = match &self.downsample {
+            Some((_, layout)) => {
+                let input = single.create_view(&Default::default());
+                let bind_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                    label: Some("downsample"),
+                    layout,
+                    entries: &[wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(&input) }],
+                });
+                let output = self.texture("output", width, height, 1, COLOR_FORMAT, U::RENDER_ATTACHMENT | U::COPY_SRC);
+                let view = output.create_view(&Default::default());
+                (output, Some((bind_group, view)))
+            }
+            None => (single, None),
         };
         Targets { width, height, scene_view, scene_depth_view, resolve_view, downsample, output, readback: self.readback_buffer(width, height, 1), depth: None }
     }
@@ -615,17 +606,14 @@ fn view_uniform(scene: &Scene, camera: &Camera, gain: f64) -> Result<ViewUniform
     if !values.iter().all(|v| v.is_finite()) || k.fx <= 0.0 || k.fy <= 0.0 || light.working_distance_m <= 0.0 || light.radius_m < 0.0 {
         return Err(RenderError::BadView { problem: format!("intrinsics {k:?}, gain {gain}, light {light:?}") });
     }
+    // The closed form of shade.wgsl for a white surface facing the lens on the axis.
     let wd = light.working_distance_m;
-    let d2 = light.radius_m * light.radius_m + wd * wd;
-    let reference = RING_LIGHTS as f64 * wd * wd / (d2 * d2);
-    let lights = std::array::from_fn(|i| {
-        let a = std::f64::consts::TAU * i as f64 / RING_LIGHTS as f64;
-        [(light.radius_m * a.cos()) as f32, (light.radius_m * a.sin()) as f32, 0.0, 0.0]
-    });
+    let c = wd * wd + light.radius_m * light.radius_m;
+    let reference = wd * wd / (c * c);
     Ok(ViewUniform {
         k: [k.fx as f32, k.fy as f32, (k.cx + 0.5) as f32, (k.cy + 0.5) as f32],
         viewport: [(2.0 / k.width as f64) as f32, (2.0 / k.height as f64) as f32, NEAR_M as f32, FAR_M as f32],
-        light: [light.ambient as f32, (light.intensity / reference) as f32, gain as f32, 0.0],
-        lights,
+        light: [light.ambient as f32, (light.intensity / reference) as f32, gain as f32, (light.radius_m * light.radius_m) as f32],
     })
 }
+

@@ -70,7 +70,7 @@ impl Mesh {
     /// a triangulation failure.
     pub fn extruded(name: &str, outline: &Polygon, holes: &[Polygon], z0: f64, z1: f64) -> Result<Mesh, RenderError> {
         let invalid = |problem: String| RenderError::InvalidMesh { name: name.to_string(), problem };
-        if !(z1 > z0) {
+        if z1.partial_cmp(&z0) != Some(std::cmp::Ordering::Greater) {
             return Err(invalid(format!("height {z0}..{z1} m is empty")));
         }
         let rings: Vec<Polygon> = std::iter::once(outline).chain(holes).map(Polygon::counter_clockwise).collect();

@@ -47,11 +47,9 @@ pub fn apply(image: &mut GrayImage, intrinsics: &Intrinsics, sensor: &Sensor, rn
     if sensor.defocus_px > 0.0 {
         gaussian_blur(&mut values, w, h, sensor.defocus_px);
     }
-    if sensor.noise_sigma > 0.0 {
-        if let Ok(normal) = Normal::new(0.0f32, sensor.noise_sigma as f32) {
-            for v in &mut values {
-                *v += normal.sample(rng);
-            }
+    if let (true, Ok(normal)) = (sensor.noise_sigma > 0.0, Normal::new(0.0f32, sensor.noise_sigma as f32)) {
+        for v in &mut values {
+            *v += normal.sample(rng);
         }
     }
     for (dst, v) in image.iter_mut().zip(&values) {

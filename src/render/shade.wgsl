@@ -1,22 +1,18 @@
 // The scene pass: pinhole projection with the camera's exact K, Lambertian shading under a ring
-// of point lights around the lens, and the depth pass's camera-frame z.
+// light around the lens, and the depth pass's camera-frame z.
 //
 // Everything is in the camera frame (OpenCV: x right, y down, z forward), in metres. Pixel
 // (0, 0) is the centre of the top-left pixel, so NDC x = (u + 0.5) · 2 / W − 1 and
 // NDC y = 1 − (v + 0.5) · 2 / H. The mapping does not depend on the render target's size, so a
 // supersampled target sees exactly the same projection.
 
-const RING_LIGHTS: u32 = 8u;
-
 struct View {
     // fx, fy, cx + 0.5, cy + 0.5 (pixels of the output image)
     k: vec4<f32>,
     // 2 / W, 2 / H, near, far (m)
     viewport: vec4<f32>,
-    // ambient, ring scale (intensity / reference irradiance), gain, unused
+    // ambient, ring scale (intensity / reference irradiance), gain, ring radius² (m²)
     light: vec4<f32>,
-    // ring lights in the camera frame (m), w unused
-    lights: array<vec4<f32>, RING_LIGHTS>,
 };
 
 @group(0) @binding(0) var<uniform> view: View;
@@ -58,16 +54,36 @@ fn vs_scene(v: VertexIn) -> VertexOut {
     return out;
 }
 
+// Irradiance from a continuous ring of downward LEDs of radius r around the lens (in the plane
+// z = 0 of the camera frame), each LED emitting with a cosine about the optical axis: the mean
+// over the ring angle θ of  max(n·l, 0) · (p.z / d) / d²,  with l = L(θ) − p and d = |l|.
+// Writing n·l = a + b·cos(θ − φ) (a = −n·p, b = r·|n_xy|) and d² = c − e·cos(θ − ψ)
+// (c = |p|² + r², e = 2r·|p_xy|):
+// - when the whole ring lies in front of the surface (a ≥ b), the mean has the closed form
+//   p.z · (a·c + 2r²·(n_xy · p_xy)) / (c² − e²)^(3/2)  (from ∫dθ/(c − e cos θ)² = 2πc/(c² − e²)^(3/2)
+//   and ∫cos θ dθ/(c − e cos θ)² = 2πe/(c² − e²)^(3/2));
+// - a surface that sees part of the ring (a wall near the optical axis) takes d² ≈ c, which is
+//   off by e/c (under 3 % for the cameras of seed 000), and the exact mean of the clipped cosine:
+//   p.z / c² · (a·α + b·sin α) / π  with cos α = −a / b.
+// No loops: llvmpipe runs both sides of a branch, so every path must be cheap.
+fn ring_irradiance(p: vec3<f32>, n: vec3<f32>, r2: f32) -> f32 {
+    let a = -dot(n, p);
+    let b = sqrt(r2 * dot(n.xy, n.xy));
+    let c = dot(p, p) + r2;
+    if (a >= b) {
+        let q = c * c - 4.0 * r2 * dot(p.xy, p.xy);
+        return p.z * (a * c + 2.0 * r2 * dot(n.xy, p.xy)) / (q * sqrt(q));
+    }
+    if (a <= -b) {
+        return 0.0;
+    }
+    let alpha = acos(-a / b);
+    return p.z * (a * alpha + b * sin(alpha)) / (3.14159265 * c * c);
+}
+
 @fragment
 fn fs_shade(f: VertexOut) -> @location(0) vec4<f32> {
-    let n = normalize(f.n);
-    var irradiance = 0.0;
-    for (var i = 0u; i < RING_LIGHTS; i++) {
-        // Lambert's cosine at the surface × the downward LED's cosine emission / distance².
-        let l = view.lights[i].xyz - f.p;
-        let d2 = dot(l, l);
-        irradiance += max(dot(n, l), 0.0) * f.p.z / (d2 * d2);
-    }
+    let irradiance = ring_irradiance(f.p, normalize(f.n), view.light.w);
     let radiance = f.albedo * (view.light.x + view.light.y * irradiance) * view.light.z;
     return vec4<f32>(radiance, 0.0, 0.0, 1.0);
 }

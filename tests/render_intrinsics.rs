@@ -1,0 +1,47 @@
+//! The projection the GPU uses is exactly the camera's K: the intensity centroid of a small
+//! bright disk rendered at a known 3D point matches `Camera::project` of its centre, for an
+//! off-centre principal point and unequal focal lengths.
+
+use celltwin::geom::{P2, Shape};
+use celltwin::render::{Antialiasing, Camera, Instance, Intrinsics, Mesh, Renderer, RingLight, Scene};
+use image::GrayImage;
+use nalgebra::{Isometry3, Point3, Vector3};
+
+/// Intensity centroid of the pixels within `radius` px of `around`.
+fn centroid(image: &GrayImage, around: [f64; 2], radius: f64) -> [f64; 2] {
+    let (mut m, mut mu, mut mv) = (0.0, 0.0, 0.0);
+    for (u, v, p) in image.enumerate_pixels() {
+        let (du, dv) = (u as f64 - around[0], v as f64 - around[1]);
+        if du * du + dv * dv <= radius * radius {
+            let w = p.0[0] as f64;
+            (m, mu, mv) = (m + w, mu + w * u as f64, mv + w * v as f64);
+        }
+    }
+    [mu / m, mv / m]
+}
+
+#[test]
+fn disk_centroids_match_the_projection_of_their_centres() {
+    // The finest anti-aliasing (64 coverage samples per pixel), so that the sample pattern does
+    // not bias the centroid: this test guards the projection.
+    let renderer = Renderer::new(Antialiasing { msaa: 4, supersample: 4 }).expect("a graphics adapter (GPU, llvmpipe or lavapipe)");
+    let intrinsics = Intrinsics { width: 640, height: 480, fx: 1000.0, fy: 1100.0, cx: 300.3, cy: 250.7, k1: 0.0, k2: 0.0 };
+    let camera = Camera::looking_down(intrinsics, Vector3::new(0.01, -0.02, 0.5), 0.3);
+    // A disk of 4 mm radius (8–9 px), its top face 0.5 m below the camera; 1 µm thin, so that
+    // its wall, seen off-axis, does not shift the centroid.
+    let disk = Shape::Circle { center: P2::origin(), radius: 4e-3 }.to_polygon(1e-7);
+    let mesh = renderer.upload(&Mesh::extruded("disk", &disk, &[], -1e-6, 0.0).unwrap()).unwrap();
+    let light = RingLight { intensity: 0.0, radius_m: 0.0, ambient: 1.0, working_distance_m: 0.5 };
+    let mut worst: f64 = 0.0;
+    for &(x, y) in &[(0.01, -0.02), (0.07, 0.02), (-0.05, -0.07), (0.06, -0.08), (-0.03, 0.04)] {
+        let centre = Point3::new(x, y, 0.0);
+        let scene = Scene { instances: vec![Instance { mesh, pose_world_from_model: Isometry3::translation(x, y, 0.0), albedo: 1.0 }], light };
+        let frame = renderer.render_ideal(&scene, &camera, 1.0, false).unwrap();
+        let expected = camera.project(&centre).unwrap();
+        let found = centroid(&frame.image, expected, 20.0);
+        let error = ((found[0] - expected[0]).powi(2) + (found[1] - expected[1]).powi(2)).sqrt();
+        worst = worst.max(error);
+        assert!(error < 0.015, "disk at ({x}, {y}): centroid {found:?} vs projection {expected:?}");
+    }
+    println!("worst centroid error {worst:.4} px on {}", renderer.adapter_description());
+}
