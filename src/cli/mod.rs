@@ -5,6 +5,7 @@
 
 mod calibrate;
 mod check;
+mod render;
 
 use clap::{Parser, Subcommand};
 
@@ -27,6 +28,8 @@ pub enum Command {
     Check(check::CheckArgs),
     /// Calibrate from measured data (e.g. `calibrate nine-point --points PAIRS.csv`).
     Calibrate(calibrate::CalibrateArgs),
+    /// Render a scenario's camera views as PNG files.
+    Render(render::RenderArgs),
 }
 
 /// Run the command line; returns the process exit code.
@@ -35,6 +38,7 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
         None => default_run(),
         Some(Command::Check(args)) => check::run(&args),
         Some(Command::Calibrate(args)) => calibrate::run(&args),
+        Some(Command::Render(args)) => render::run(&args),
     }
 }
 
