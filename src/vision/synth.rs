@@ -1,0 +1,190 @@
+//! Synthetic test scenes with exactly known truth, for tests, benches and accuracy examples: a
+//! bright rounded-rectangle frame with circular, slot and rectangular holes on a darker
+//! background, anti-aliased by 8×8 supersampling of each edge pixel (pixel value = area coverage
+//! blend), plus seeded Gaussian sensor noise. Pixel (i, j) covers [i − ½, i + ½] × [j − ½, j + ½],
+//! so (0, 0) is the centre of the top-left pixel.
+
+use image::GrayImage;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+
+use super::fit::RotatedRect;
+use super::PointPx;
+
+/// A hole in the frame's own axes (x along the long side, y along the short side, origin at the
+/// frame centre), px.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum HoleShape {
+    /// A circle.
+    Circle {
+        /// Centre in frame axes, px.
+        center: PointPx,
+        /// Radius, px.
+        radius: f64,
+    },
+    /// A slot (stadium): all points within `radius` of the segment `a`–`b`.
+    Slot {
+        /// Segment start in frame axes, px.
+        a: PointPx,
+        /// Segment end in frame axes, px.
+        b: PointPx,
+        /// Half-width, px.
+        radius: f64,
+    },
+    /// An axis-aligned (in frame axes) rectangle.
+    Rect {
+        /// Centre in frame axes, px.
+        center: PointPx,
+        /// Half extents along x and y, px.
+        half: [f64; 2],
+    },
+}
+
+/// A frame on a background, in image px.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrameScene {
+    /// Image size (width, height), px.
+    pub size: (u32, u32),
+    /// The frame's bounding rectangle (centre, angle of the long side, length, width).
+    pub frame: RotatedRect,
+    /// Corner radius of the rounded rectangle, px.
+    pub corner_radius: f64,
+    /// Holes in frame axes.
+    pub holes: Vec<HoleShape>,
+    /// Grey level of the frame.
+    pub frame_level: f64,
+    /// Grey level of the background (also seen through the holes).
+    pub background_level: f64,
+    /// Standard deviation of the additive Gaussian noise, grey levels.
+    pub noise_sigma: f64,
+    /// Seed of the noise.
+    pub seed: u64,
+}
+
+impl FrameScene {
+    /// Image position of a point given in frame axes.
+    pub fn to_image(&self, p: PointPx) -> PointPx {
+        let a = self.frame.angle_deg.to_radians();
+        let (c, s) = (a.cos(), a.sin());
+        [self.frame.center[0] + c * p[0] - s * p[1], self.frame.center[1] + s * p[0] + c * p[1]]
+    }
+
+    /// Frame-axes position of an image point.
+    pub fn to_frame(&self, p: PointPx) -> PointPx {
+        let a = self.frame.angle_deg.to_radians();
+        let (c, s) = (a.cos(), a.sin());
+        let (dx, dy) = (p[0] - self.frame.center[0], p[1] - self.frame.center[1]);
+        [c * dx + s * dy, -s * dx + c * dy]
+    }
+
+    /// Signed distance (negative inside the metal) at an image point.
+    fn metal_distance(&self, p: PointPx) -> f64 {
+        let q = self.to_frame(p);
+        let r = self.corner_radius;
+        let (hx, hy) = (self.frame.length / 2.0 - r, self.frame.width / 2.0 - r);
+        let (qx, qy) = (q[0].abs() - hx, q[1].abs() - hy);
+        let outer = qx.max(0.0).hypot(qy.max(0.0)) + qx.max(qy).min(0.0) - r;
+        let hole = self.holes.iter().map(|h| hole_distance(h, q)).fold(f64::INFINITY, f64::min);
+        outer.max(-hole)
+    }
+
+    /// Renders the scene: exact coverage blend at 8×8 samples on edge pixels, then noise, rounded
+    /// and clamped to 0..=255.
+    pub fn render(&self) -> GrayImage {
+        const SS: usize = 8;
+        let (w, h) = self.size;
+        let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
+        let noise = Normal::new(0.0, self.noise_sigma.max(0.0)).expect("finite sigma");
+        let reach = self.frame.length.hypot(self.frame.width) / 2.0 + 2.0;
+        let mut out = GrayImage::new(w, h);
+        for j in 0..h {
+            for i in 0..w {
+                let p = [i as f64, j as f64];
+                let far = (p[0] - self.frame.center[0]).hypot(p[1] - self.frame.center[1]) > reach;
+                let coverage = if far {
+                    0.0
+                } else {
+                    let d = self.metal_distance(p);
+                    if d > 0.75 {
+                        0.0
+                    } else if d < -0.75 {
+                        1.0
+                    } else {
+                        let mut inside = 0;
+                        for sy in 0..SS {
+                            for sx in 0..SS {
+                                let s = [p[0] - 0.5 + (sx as f64 + 0.5) / SS as f64, p[1] - 0.5 + (sy as f64 + 0.5) / SS as f64];
+                                if self.metal_distance(s) < 0.0 {
+                                    inside += 1;
+                                }
+                            }
+                        }
+                        inside as f64 / (SS * SS) as f64
+                    }
+                };
+                let n = if self.noise_sigma > 0.0 { noise.sample(&mut rng) } else { 0.0 };
+                let value = self.background_level + coverage * (self.frame_level - self.background_level) + n;
+                out.put_pixel(i, j, image::Luma([value.round().clamp(0.0, 255.0) as u8]));
+            }
+        }
+        out
+    }
+
+    /// True circle (centre in image px, radius) of every circular hole, in the order given.
+    pub fn circle_truth(&self) -> Vec<(PointPx, f64)> {
+        self.holes
+            .iter()
+            .filter_map(|h| match h {
+                HoleShape::Circle { center, radius } => Some((self.to_image(*center), *radius)),
+                _ => None,
+            })
+            .collect()
+    }
+}
+
+/// Signed distance to a hole in frame axes (negative inside the hole).
+fn hole_distance(hole: &HoleShape, q: PointPx) -> f64 {
+    match *hole {
+        HoleShape::Circle { center, radius } => (q[0] - center[0]).hypot(q[1] - center[1]) - radius,
+        HoleShape::Slot { a, b, radius } => {
+            let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+            let t = (((q[0] - a[0]) * dx + (q[1] - a[1]) * dy) / (dx * dx + dy * dy).max(1e-12)).clamp(0.0, 1.0);
+            (q[0] - a[0] - t * dx).hypot(q[1] - a[1] - t * dy) - radius
+        }
+        HoleShape::Rect { center, half } => {
+            let (qx, qy) = ((q[0] - center[0]).abs() - half[0], (q[1] - center[1]).abs() - half[1]);
+            qx.max(0.0).hypot(qy.max(0.0)) + qx.max(qy).min(0.0)
+        }
+    }
+}
+
+/// A phone mid-frame scene as the offline camera sees it: a 1720×840 px frame with corner radius
+/// 71 px, nine circular holes of radius 4–30 px, two slots and a camera window, on a 2592×1944
+/// image, at the given pose.
+pub fn offline_scene(center: PointPx, angle_deg: f64, noise_sigma: f64, seed: u64) -> FrameScene {
+    let circle = |x: f64, y: f64, r: f64| HoleShape::Circle { center: [x, y], radius: r };
+    FrameScene {
+        size: (2592, 1944),
+        frame: RotatedRect { center, angle_deg, length: 1720.0, width: 840.0 },
+        corner_radius: 71.0,
+        holes: vec![
+            circle(-700.3, -300.2, 28.0),
+            circle(-640.7, -298.9, 12.0),
+            circle(-700.1, -230.6, 6.0),
+            circle(-300.4, 250.3, 20.0),
+            circle(0.2, 0.0, 24.5),
+            circle(250.6, -200.1, 9.0),
+            circle(500.5, 150.8, 16.0),
+            circle(760.2, 330.7, 4.0),
+            circle(780.9, -330.3, 30.0),
+            HoleShape::Slot { a: [-200.0, -300.0], b: [100.0, -300.0], radius: 10.0 },
+            HoleShape::Slot { a: [300.0, 100.0], b: [300.0, 300.0], radius: 7.0 },
+            HoleShape::Rect { center: [-450.0, 0.0], half: [60.0, 120.0] },
+        ],
+        frame_level: 200.0,
+        background_level: 60.0,
+        noise_sigma,
+        seed,
+    }
+}
