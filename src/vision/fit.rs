@@ -279,6 +279,35 @@ pub fn fit_line(points: &[PointPx]) -> Option<Line> {
     Some(Line { point: [mu, mv], direction: [angle.cos(), angle.sin()] })
 }
 
+/// Joint total-least-squares fit of two perpendicular lines, one through each point set (the two
+/// sides of a rectangle at a corner): the common normal minimises the summed squared distances.
+/// `None` when either set has fewer than two points.
+pub fn fit_perpendicular_lines(first: &[PointPx], second: &[PointPx]) -> Option<(Line, Line)> {
+    let scatter = |pts: &[PointPx]| {
+        if pts.len() < 2 {
+            return None;
+        }
+        let n = pts.len() as f64;
+        let (mu, mv) = pts.iter().fold((0.0, 0.0), |a, p| (a.0 + p[0] / n, a.1 + p[1] / n));
+        let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
+        for p in pts {
+            let (x, y) = (p[0] - mu, p[1] - mv);
+            sxx += x * x;
+            sxy += x * y;
+            syy += y * y;
+        }
+        Some(([mu, mv], sxx, sxy, syy))
+    };
+    let (c1, a_xx, a_xy, a_yy) = scatter(first)?;
+    let (c2, b_xx, b_xy, b_yy) = scatter(second)?;
+    // The second line's direction is the first's turned by 90°: rotating its scatter by 90°
+    // swaps xx and yy and negates xy, after which both share one principal direction.
+    let (sxx, sxy, syy) = (a_xx + b_yy, a_xy - b_xy, a_yy + b_xx);
+    let angle = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+    let d = [angle.cos(), angle.sin()];
+    Some((Line { point: c1, direction: d }, Line { point: c2, direction: [-d[1], d[0]] }))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -370,6 +399,18 @@ mod tests {
         assert!(p2[0] < 100.0 && p2[1] < 50.0 && p3[0] > 100.0 && p3[1] < 50.0);
         let theta = ((p1[1] - p4[1]) / (p1[0] - p4[0])).atan().to_degrees();
         assert!((theta + 7.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn perpendicular_fit_recovers_a_rotated_corner() {
+        let a = 0.3f64;
+        let (d, n) = ([a.cos(), a.sin()], [-a.sin(), a.cos()]);
+        let first: Vec<PointPx> = (0..50).map(|i| [5.0 + i as f64 * d[0], 2.0 + i as f64 * d[1]]).collect();
+        let second: Vec<PointPx> = (0..8).map(|i| [5.0 + i as f64 * n[0], 2.0 + i as f64 * n[1]]).collect();
+        let (l1, l2) = fit_perpendicular_lines(&first, &second).unwrap();
+        let c = l1.intersect(&l2).unwrap();
+        assert!((c[0] - 5.0).abs() < 1e-9 && (c[1] - 2.0).abs() < 1e-9);
+        assert!((l1.direction[1].atan2(l1.direction[0]) - a).abs() < 1e-9);
     }
 
     #[test]

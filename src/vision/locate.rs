@@ -1,1 +1,396 @@
-//! placeholder
+//! Online location of the frame by edge template matching (seed 000 §4.3): a template of the
+//! frame's outline edge near the mark point p4, a truncated-chamfer (partial directed Hausdorff)
+//! score over (u, v, θ) searched coarse-to-fine on a pyramid of distance maps, then a sub-pixel
+//! refinement that fits the two straight sides meeting at p4 and intersects them. Image
+//! coordinates: pixel (0, 0) is the centre of the top-left pixel, u right, v down.
+//!
+//! # Template file (JSON)
+//!
+//! ```json
+//! { "mm_per_px": 0.04, "corner_radius_px": 150.0, "points": [[-3.0, 0.0], [-2.0, 0.0]] }
+//! ```
+//! `points` are outline edge points in template axes, px of the online camera: origin at the mark
+//! point p4 (the fitted rectangle's lower-right corner), x along p1→p4 (the bottom side, towards
+//! p4), y = x turned by +90° in image axes (so the frame lies at x < 0, y < 0). `mm_per_px` is
+//! the online pixel size the template was scaled to, `corner_radius_px` the radius of the rounded
+//! corner (the straight sides start beyond it).
+
+use std::path::Path;
+
+use image::GrayImage;
+use serde::{Deserialize, Serialize};
+
+use super::edges::{self, CannyParams};
+use super::fit;
+use super::offline::{self, Outline};
+use super::{PointPx, VisionError};
+
+/// An edge template of the frame's corner region.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Template {
+    /// Online pixel size the template is scaled to, mm/px.
+    pub mm_per_px: f64,
+    /// Radius of the rounded corner at p4, px.
+    pub corner_radius_px: f64,
+    /// Edge points in template axes (origin p4, x along p1→p4, y = x turned +90°), px.
+    pub points: Vec<PointPx>,
+}
+
+impl Template {
+    /// Builds a template from an offline outline: its sub-pixel border transformed into template
+    /// axes, scaled from `offline_mm_per_px` to `online_mm_per_px`, kept within `extent_px` (online
+    /// px) of p4 and thinned to about one point per online pixel.
+    pub fn from_outline(outline: &Outline, offline_mm_per_px: f64, online_mm_per_px: f64, extent_px: f64) -> Result<Self, VisionError> {
+        for (name, value) in [("offline_mm_per_px", offline_mm_per_px), ("online_mm_per_px", online_mm_per_px), ("extent_px", extent_px)] {
+            if !(value > 0.0 && value.is_finite()) {
+                return Err(VisionError::BadParameter { name, value: value.to_string(), expected: "a positive finite number" });
+            }
+        }
+        let [p1, _, _, p4] = outline.corners_px;
+        let len = (p4[0] - p1[0]).hypot(p4[1] - p1[1]);
+        let x_axis = [(p4[0] - p1[0]) / len, (p4[1] - p1[1]) / len];
+        let scale = offline_mm_per_px / online_mm_per_px;
+        let mut points: Vec<PointPx> = Vec::new();
+        for p in &outline.contour_px {
+            let (dx, dy) = (p[0] - p4[0], p[1] - p4[1]);
+            let q = [scale * (dx * x_axis[0] + dy * x_axis[1]), scale * (-dx * x_axis[1] + dy * x_axis[0])];
+            let far_enough = points.last().is_none_or(|l: &PointPx| (l[0] - q[0]).hypot(l[1] - q[1]) >= 1.0);
+            if q[0].hypot(q[1]) <= extent_px && far_enough {
+                points.push(q);
+            }
+        }
+        // The straight bottom side is y = 0: the corner arc leaves it at x ≈ −r.
+        let corner_radius_px = points
+            .iter()
+            .filter(|q| q[1].abs() < 0.5 && q[0] < 0.0)
+            .map(|q| -q[0])
+            .fold(f64::INFINITY, f64::min);
+        if points.len() < 20 || !corner_radius_px.is_finite() {
+            return Err(VisionError::BadParameter {
+                name: "extent_px",
+                value: extent_px.to_string(),
+                expected: "an extent that includes the corner and part of both sides",
+            });
+        }
+        Ok(Self { mm_per_px: online_mm_per_px, corner_radius_px, points })
+    }
+
+    /// Reads a template from a JSON file (format in the module documentation).
+    pub fn load(path: &Path) -> Result<Self, VisionError> {
+        let bad = |reason: String| VisionError::BadTemplate { path: path.to_path_buf(), reason };
+        let text = std::fs::read_to_string(path).map_err(|e| bad(format!("cannot read: {e}")))?;
+        let t: Template = serde_json::from_str(&text).map_err(|e| bad(format!("not a template: {e}")))?;
+        if t.points.len() < 20 || !(t.mm_per_px > 0.0) || !(t.corner_radius_px >= 0.0) || t.points.iter().flatten().any(|v| !v.is_finite()) {
+            return Err(bad("needs at least 20 finite points, mm_per_px > 0 and corner_radius_px >= 0".into()));
+        }
+        Ok(t)
+    }
+
+    /// Writes the template as JSON.
+    pub fn save(&self, path: &Path) -> Result<(), VisionError> {
+        let text = serde_json::to_string(self).expect("a template serialises");
+        std::fs::write(path, text).map_err(|e| VisionError::BadTemplate { path: path.to_path_buf(), reason: format!("cannot write: {e}") })
+    }
+}
+
+/// Tuning of [`locate`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LocateParams {
+    /// The rotation θ is searched in [−range, +range], degrees.
+    pub angle_range_deg: f64,
+    /// Fraction of in-view template points that must lie within 2 px of an image edge.
+    pub min_score: f64,
+    /// Fewest template points that must be in view.
+    pub min_points_in_view: usize,
+    /// Edge detection.
+    pub canny: CannyParams,
+}
+
+impl Default for LocateParams {
+    fn default() -> Self {
+        Self { angle_range_deg: 20.0, min_score: 0.8, min_points_in_view: 60, canny: CannyParams::default() }
+    }
+}
+
+/// Where the frame is in the online image.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Location {
+    /// The mark point p4 [u, v], px (intersection of the two fitted sides).
+    pub mark_px: PointPx,
+    /// The frame angle θ of eq. 7 (direction of p1→p4 against +u), degrees, positive clockwise
+    /// on screen.
+    pub theta_deg: f64,
+    /// Fraction of in-view template points within 2 px of an image edge at the found pose.
+    pub score: f64,
+    /// Directed Hausdorff distance from the in-view template points to the image edges, px.
+    pub hausdorff_px: f64,
+    /// Template points in view at the found pose.
+    pub points_in_view: usize,
+}
+
+/// Distances to the nearest edge pixel (chamfer 3-4, in thirds of a pixel, capped).
+struct DistanceMap {
+    width: usize,
+    height: usize,
+    thirds: Vec<u16>,
+}
+
+impl DistanceMap {
+    const CAP: u16 = 3 * 16;
+
+    fn new(mask: &[bool], width: usize, height: usize) -> Self {
+        let mut d: Vec<u16> = mask.iter().map(|&m| if m { 0 } else { Self::CAP }).collect();
+        for y in 0..height {
+            for x in 0..width {
+                let i = y * width + x;
+                let mut v = d[i];
+                if x > 0 { v = v.min(d[i - 1] + 3); }
+                if y > 0 {
+                    v = v.min(d[i - width] + 3);
+                    if x > 0 { v = v.min(d[i - width - 1] + 4); }
+                    if x + 1 < width { v = v.min(d[i - width + 1] + 4); }
+                }
+                d[i] = v.min(Self::CAP);
+            }
+        }
+        for y in (0..height).rev() {
+            for x in (0..width).rev() {
+                let i = y * width + x;
+                let mut v = d[i];
+                if x + 1 < width { v = v.min(d[i + 1] + 3); }
+                if y + 1 < height {
+                    v = v.min(d[i + width] + 3);
+                    if x + 1 < width { v = v.min(d[i + width + 1] + 4); }
+                    if x > 0 { v = v.min(d[i + width - 1] + 4); }
+                }
+                d[i] = v;
+            }
+        }
+        Self { width, height, thirds: d }
+    }
+
+    /// Half-resolution map of the same edges (an edge anywhere in a 2×2 block).
+    fn downsampled(mask: &[bool], width: usize, height: usize) -> (Vec<bool>, usize, usize) {
+        let (w2, h2) = (width.div_ceil(2), height.div_ceil(2));
+        let mut out = vec![false; w2 * h2];
+        for y in 0..height {
+            for x in 0..width {
+                if mask[y * width + x] {
+                    out[(y / 2) * w2 + x / 2] = true;
+                }
+            }
+        }
+        (out, w2, h2)
+    }
+
+    /// Distance in thirds of a pixel at the rounded position, `None` outside the map.
+    #[inline]
+    fn at(&self, u: f64, v: f64) -> Option<u16> {
+        let (x, y) = ((u + 0.5).floor(), (v + 0.5).floor());
+        (x >= 0.0 && y >= 0.0 && (x as usize) < self.width && (y as usize) < self.height).then(|| self.thirds[y as usize * self.width + x as usize])
+    }
+}
+
+/// A candidate pose: mark position (level px), angle, mean truncated distance.
+#[derive(Debug, Clone, Copy)]
+struct Candidate {
+    u: f64,
+    v: f64,
+    theta: f64,
+    cost: f64,
+}
+
+/// Mean truncated distance (thirds of a px) of the rotated points placed at (u, v); `None` when
+/// fewer than `min_in_view` points are in view or the partial sum already exceeds `bound`.
+fn chamfer_cost(map: &DistanceMap, rotated: &[[f64; 2]], u: f64, v: f64, min_in_view: usize, bound: f64) -> Option<f64> {
+    let (mut sum, mut n) = (0u32, 0usize);
+    let limit = (bound * rotated.len() as f64) as u32;
+    for q in rotated {
+        if let Some(d) = map.at(u + q[0], v + q[1]) {
+            sum += d as u32;
+            n += 1;
+            if sum > limit {
+                return None;
+            }
+        }
+    }
+    (n >= min_in_view).then(|| sum as f64 / n as f64)
+}
+
+fn rotate_all(points: &[PointPx], theta: f64, scale: f64) -> Vec<[f64; 2]> {
+    let (c, s) = (theta.cos() * scale, theta.sin() * scale);
+    points.iter().map(|p| [c * p[0] - s * p[1], s * p[0] + c * p[1]]).collect()
+}
+
+/// Every `stride`-th point, so a level's template keeps about one point per level pixel.
+fn thinned(points: &[PointPx], stride: usize) -> Vec<PointPx> {
+    points.iter().step_by(stride.max(1)).copied().collect()
+}
+
+/// Finds the template in an online image. Returns [`VisionError::NotFound`] when no pose scores
+/// well enough, when the mark point would lie outside the image, or when either straight side at
+/// p4 is not visible enough to refine the pose.
+pub fn locate(img: &GrayImage, template: &Template, params: &LocateParams) -> Result<Location, VisionError> {
+    super::require_size(img, 32, 32)?;
+    if !(params.angle_range_deg >= 0.0 && params.angle_range_deg <= 180.0) {
+        return Err(VisionError::BadParameter { name: "angle_range_deg", value: params.angle_range_deg.to_string(), expected: "0..=180" });
+    }
+    let not_found = |score: f64, reason: String| VisionError::NotFound { score, min_score: params.min_score, reason };
+    let edge_map = edges::canny(img, &params.canny)?;
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    let mut masks = vec![(edge_map.mask.as_raw().iter().map(|&m| m != 0).collect::<Vec<bool>>(), w, h)];
+    const LEVELS: usize = 4;
+    for _ in 1..LEVELS {
+        let (m, lw, lh) = masks.last().expect("level 0");
+        masks.push(DistanceMap::downsampled(m, *lw, *lh));
+    }
+    let maps: Vec<DistanceMap> = masks.iter().map(|(m, lw, lh)| DistanceMap::new(m, *lw, *lh)).collect();
+
+    // Coarse: exhaustive over the top level, mark anywhere in view.
+    let top = LEVELS - 1;
+    let factor = (1 << top) as f64;
+    let top_points = thinned(&template.points, 1 << top);
+    let extent = template.points.iter().map(|p| p[0].hypot(p[1])).fold(1.0, f64::max);
+    let range = params.angle_range_deg.to_radians();
+    let angle_step = (1.5 * factor / extent).clamp(0.2f64.to_radians(), 3f64.to_radians());
+    let n_angles = (2.0 * range / angle_step).ceil() as usize + 1;
+    let min_top = (params.min_points_in_view >> top).max(6);
+    let mut candidates: Vec<Candidate> = Vec::new();
+    let truncation = 3.0 * 4.0; // thirds of a pixel at the top level: 4 px
+    for k in 0..n_angles {
+        let theta = -range + k as f64 * (2.0 * range / (n_angles - 1).max(1) as f64);
+        let rotated = rotate_all(&top_points, theta, 1.0 / factor);
+        for y in 0..maps[top].height {
+            for x in 0..maps[top].width {
+                if let Some(cost) = chamfer_cost(&maps[top], &rotated, x as f64, y as f64, min_top, truncation) {
+                    candidates.push(Candidate { u: x as f64, v: y as f64, theta, cost });
+                }
+            }
+        }
+    }
+    candidates.sort_by(|a, b| a.cost.total_cmp(&b.cost));
+    let mut seeds: Vec<Candidate> = Vec::new();
+    for c in candidates {
+        if seeds.len() == 5 {
+            break;
+        }
+        if seeds.iter().all(|s| (s.u - c.u).hypot(s.v - c.v) > 3.0 || (s.theta - c.theta).abs() > 3.0 * angle_step) {
+            seeds.push(c);
+        }
+    }
+    if seeds.is_empty() {
+        return Err(not_found(0.0, "no pose puts enough template edge in view near image edges".into()));
+    }
+
+    // Fine: local search on each finer level around each seed.
+    let mut best: Option<Candidate> = None;
+    for seed in seeds {
+        let mut c = seed;
+        let mut step = angle_step;
+        for level in (0..top).rev() {
+            let f = (1 << level) as f64;
+            let points = thinned(&template.points, 1 << level);
+            let min_in_view = (params.min_points_in_view >> level).max(6);
+            step /= 2.0;
+            let (u0, v0, t0) = (c.u * 2.0, c.v * 2.0, c.theta);
+            c.cost = f64::INFINITY;
+            for da in -2..=2 {
+                let theta = t0 + da as f64 * step;
+                let rotated = rotate_all(&points, theta, 1.0 / f);
+                for dy in -2..=2 {
+                    for dx in -2..=2 {
+                        let (u, v) = (u0 + dx as f64, v0 + dy as f64);
+                        if let Some(cost) = chamfer_cost(&maps[level], &rotated, u, v, min_in_view, 3.0 * 8.0) {
+                            if cost < c.cost {
+                                c = Candidate { u, v, theta, cost };
+                            }
+                        }
+                    }
+                }
+            }
+            if !c.cost.is_finite() {
+                break;
+            }
+        }
+        if c.cost.is_finite() && best.is_none_or(|b| c.cost < b.cost) {
+            best = Some(c);
+        }
+    }
+    let pose = best.ok_or_else(|| not_found(0.0, "no candidate survived the fine search".into()))?;
+
+    // Score and directed Hausdorff distance at the integer pose.
+    let rotated = rotate_all(&template.points, pose.theta, 1.0);
+    let distances: Vec<f64> = rotated.iter().filter_map(|q| maps[0].at(pose.u + q[0], pose.v + q[1])).map(|d| d as f64 / 3.0).collect();
+    let in_view = distances.len();
+    let score = distances.iter().filter(|&&d| d <= 2.0).count() as f64 / in_view.max(1) as f64;
+    if in_view < params.min_points_in_view {
+        return Err(not_found(score, format!("only {in_view} template points in view (need {})", params.min_points_in_view)));
+    }
+    if score < params.min_score {
+        return Err(not_found(score, "template edges do not match image edges".into()));
+    }
+    let hausdorff_px = distances.iter().copied().fold(0.0, f64::max);
+    let inside = |p: PointPx| p[0] >= 0.0 && p[1] >= 0.0 && p[0] <= (w - 1) as f64 && p[1] <= (h - 1) as f64;
+    if !inside([pose.u, pose.v]) {
+        return Err(not_found(score, "the mark point lies outside the image".into()));
+    }
+    let (mark_px, theta) = refine_corner(img, template, [pose.u, pose.v], pose.theta).ok_or_else(|| not_found(score, "a straight side at the mark point is not visible enough to refine".into()))?;
+    if !inside(mark_px) {
+        return Err(not_found(score, "the mark point lies outside the image".into()));
+    }
+    Ok(Location { mark_px, theta_deg: theta.to_degrees(), score, hausdorff_px, points_in_view: in_view })
+}
+
+/// Sub-pixel refinement: fits the bottom side (template y = 0, x < −r) and the right side (x = 0,
+/// y < −r) with area-summed edge points and intersects them. Returns the mark and θ (radians).
+fn refine_corner(img: &GrayImage, template: &Template, mark: PointPx, theta: f64) -> Option<(PointPx, f64)> {
+    let (c, s) = (theta.cos(), theta.sin());
+    let to_image = |p: PointPx| [mark[0] + c * p[0] - s * p[1], mark[1] + s * p[0] + c * p[1]];
+    let far = (img.width() + img.height()) as f64;
+    let start = template.corner_radius_px + 4.0;
+    let bottom = clip_to_image(img, to_image([-far, 0.0]), to_image([-start, 0.0]))?;
+    let right = clip_to_image(img, to_image([0.0, -start]), to_image([0.0, -far]))?;
+    let inner = to_image([-start, -start]);
+    let (inside_level, outside_level) = offline::levels_across_sides(img, &[bottom, right], inner);
+    let inliers = |(a, b): (PointPx, PointPx)| {
+        let points = offline::side_edge_points(img, a, b, inner, inside_level, outside_level);
+        if points.len() < 20 {
+            return None;
+        }
+        offline::straight_part_inliers(&points)
+    };
+    // The frame is rectangular: fitting both sides with one shared direction keeps a short visible
+    // side from tilting the corner.
+    let (bottom_line, right_line) = fit::fit_perpendicular_lines(&inliers(bottom)?, &inliers(right)?)?;
+    let corner = bottom_line.intersect(&right_line)?;
+    // Orient the bottom line along +x of the template (towards p4).
+    let mut d = bottom_line.direction;
+    if d[0] * c + d[1] * s < 0.0 {
+        d = [-d[0], -d[1]];
+    }
+    Some((corner, d[1].atan2(d[0])))
+}
+
+/// The part of the segment a→b inside the image, 6 px in from its borders (Liang–Barsky);
+/// `None` when nothing is left.
+fn clip_to_image(img: &GrayImage, a: PointPx, b: PointPx) -> Option<(PointPx, PointPx)> {
+    const MARGIN: f64 = 6.0;
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    let d = [b[0] - a[0], b[1] - a[1]];
+    let limits = [(img.width() - 1) as f64 - MARGIN, (img.height() - 1) as f64 - MARGIN];
+    for axis in 0..2 {
+        for (p, q) in [(-d[axis], a[axis] - MARGIN), (d[axis], limits[axis] - a[axis])] {
+            if p == 0.0 {
+                if q < 0.0 {
+                    return None;
+                }
+            } else if p < 0.0 {
+                t0 = t0.max(q / p);
+            } else {
+                t1 = t1.min(q / p);
+            }
+        }
+    }
+    let at = |t: f64| [a[0] + t * d[0], a[1] + t * d[1]];
+    (t1 > t0).then(|| (at(t0), at(t1)))
+}

@@ -26,7 +26,7 @@ use std::path::{Path, PathBuf};
 
 use image::GrayImage;
 
-// pub use locate::{locate, LocateParams, Location, Template};
+pub use locate::{locate, LocateParams, Location, Template};
 pub use offline::{analyze, Hole, OfflineParams, OfflineResult, Outline};
 
 /// A point in image coordinates (pixels; (0, 0) is the centre of the top-left pixel, v down).

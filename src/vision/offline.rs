@@ -237,16 +237,21 @@ pub fn rect_from_corners(c: &[PointPx; 4]) -> RotatedRect {
 /// Half-height of the scan window across an edge, px.
 const SCAN_HALF: i64 = 4;
 
-/// Mean grey levels inside and outside the coarse rectangle, sampled 5–7 px either side of its
-/// sides (middle half of each side only, away from corners and holes).
+/// Mean grey levels inside and outside the coarse rectangle.
 fn side_levels(img: &GrayImage, rect: &RotatedRect) -> (f64, f64) {
     let corners = rect.corners();
+    let sides: Vec<(PointPx, PointPx)> = (0..4).map(|i| (corners[i], corners[(i + 1) % 4])).collect();
+    levels_across_sides(img, &sides, rect.center)
+}
+
+/// Mean grey levels inside and outside a polygon's sides, sampled 5–7 px either side of the middle
+/// half of each side (away from corners and holes); `inner` is any point inside.
+pub(crate) fn levels_across_sides(img: &GrayImage, sides: &[(PointPx, PointPx)], inner: PointPx) -> (f64, f64) {
     let (mut sum_in, mut n_in, mut sum_out, mut n_out) = (0.0, 0usize, 0.0, 0usize);
-    for i in 0..4 {
-        let (a, b) = (corners[i], corners[(i + 1) % 4]);
+    for &(a, b) in sides {
         let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
         let len = dx.hypot(dy);
-        let outward = outward_normal(a, b, rect.center);
+        let outward = outward_normal(a, b, inner);
         let steps = (len / 2.0) as usize;
         for k in 0..steps {
             let t = 0.25 + 0.5 * k as f64 / steps as f64;
@@ -322,23 +327,29 @@ pub fn side_edge_points(img: &GrayImage, a: PointPx, b: PointPx, center: PointPx
     points
 }
 
-/// Line through the straight part of a side's edge points: a first fit on the middle 60 %, then a
-/// refit on every point within 3 robust standard deviations (at least 0.1 px) of it, so rounded
-/// corners drop out whatever their radius.
+/// Line through the straight part of a side's edge points (see [`straight_part_inliers`]).
 fn fit_straight_part(points: &[PointPx]) -> Option<Line> {
+    fit::fit_line(&straight_part_inliers(points)?)
+}
+
+/// The edge points on the straight part of a side: a first line fit on the middle 60 %, then
+/// every point within 3 robust standard deviations (at least 0.1 px) of it, twice, so rounded
+/// corners drop out whatever their radius.
+pub(crate) fn straight_part_inliers(points: &[PointPx]) -> Option<Vec<PointPx>> {
     let n = points.len();
     if n < 10 {
         return None;
     }
     let mut line = fit::fit_line(&points[n / 5..n - n / 5])?;
+    let mut kept = Vec::new();
     for _ in 0..2 {
         let mut residuals: Vec<f64> = points[n / 5..n - n / 5].iter().map(|p| line.signed_distance(*p).abs()).collect();
         let sigma = 1.4826 * contours::median(&mut residuals);
         let gate = (3.0 * sigma).max(0.1);
-        let kept: Vec<PointPx> = points.iter().copied().filter(|p| line.signed_distance(*p).abs() <= gate).collect();
+        kept = points.iter().copied().filter(|p| line.signed_distance(*p).abs() <= gate).collect();
         line = fit::fit_line(&kept)?;
     }
-    Some(line)
+    Some(kept)
 }
 
 /// Sub-pixel border, area, circle fit and enclosing circle of one hole border.

@@ -188,3 +188,31 @@ pub fn offline_scene(center: PointPx, angle_deg: f64, noise_sigma: f64, seed: u6
         seed,
     }
 }
+
+/// Offline camera pixel size of the synthetic cell, mm/px (seed 000 Table 8).
+pub const OFFLINE_MM_PER_PX: f64 = 0.08436;
+/// Online camera pixel size of the synthetic cell, mm/px (6.9 µm pixels, 50 mm lens, ~290 mm away).
+pub const ONLINE_MM_PER_PX: f64 = 0.04;
+
+/// The frame of [`offline_scene`] as the online camera sees it: 720×540 px at
+/// [`ONLINE_MM_PER_PX`], placed so that its lower-right corner p4 (of the bounding rectangle) is at
+/// `mark` and its bottom side p1→p4 points along `angle_deg`.
+pub fn online_scene(mark: PointPx, angle_deg: f64, noise_sigma: f64, seed: u64) -> FrameScene {
+    let k = OFFLINE_MM_PER_PX / ONLINE_MM_PER_PX;
+    let mut scene = offline_scene([0.0, 0.0], angle_deg, noise_sigma, seed);
+    scene.size = (720, 540);
+    scene.frame.length *= k;
+    scene.frame.width *= k;
+    scene.corner_radius *= k;
+    let sc = |p: PointPx| [p[0] * k, p[1] * k];
+    for h in &mut scene.holes {
+        *h = match *h {
+            HoleShape::Circle { center, radius } => HoleShape::Circle { center: sc(center), radius: radius * k },
+            HoleShape::Slot { a, b, radius } => HoleShape::Slot { a: sc(a), b: sc(b), radius: radius * k },
+            HoleShape::Rect { center, half } => HoleShape::Rect { center: sc(center), half: sc(half) },
+        };
+    }
+    let offset = scene.to_image([scene.frame.length / 2.0, scene.frame.width / 2.0]);
+    scene.frame.center = [mark[0] - offset[0], mark[1] - offset[1]];
+    scene
+}
