@@ -200,31 +200,37 @@ struct Candidate {
     cost: f64,
 }
 
-/// Mean truncated distance (thirds of a px) of the rotated points placed at (u, v); `None` when
-/// fewer than `min_in_view` points are in view or the partial sum already exceeds `bound`.
-fn chamfer_cost(map: &DistanceMap, rotated: &[[f64; 2]], u: f64, v: f64, min_in_view: usize, bound: f64) -> Option<f64> {
+/// Mean of the distances (thirds of a px, each capped at `cap`) of the template points, given as
+/// rounded offsets, placed at pixel (x, y), over the points in view; `None` when fewer than
+/// `min_in_view` points are in view or the mean exceeds `bound_mean` (checked early against the
+/// running sum, so hopeless poses stop after a few points).
+fn chamfer_cost(map: &DistanceMap, offsets: &[[i32; 2]], x: i32, y: i32, min_in_view: usize, cap: u16, bound_mean: f64) -> Option<f64> {
     let (mut sum, mut n) = (0u32, 0usize);
-    let limit = (bound * rotated.len() as f64) as u32;
-    for q in rotated {
-        if let Some(d) = map.at(u + q[0], v + q[1]) {
-            sum += d as u32;
+    let limit = (bound_mean * offsets.len() as f64) as u32;
+    let (w, h) = (map.width as u32, map.height as u32);
+    for q in offsets {
+        let (px, py) = ((x + q[0]) as u32, (y + q[1]) as u32);
+        if px < w && py < h {
+            sum += map.thirds[py as usize * map.width + px as usize].min(cap) as u32;
             n += 1;
             if sum > limit {
                 return None;
             }
         }
     }
-    (n >= min_in_view).then(|| sum as f64 / n as f64)
+    let mean = sum as f64 / n.max(1) as f64;
+    (n >= min_in_view && mean <= bound_mean).then_some(mean)
 }
 
-fn rotate_all(points: &[PointPx], theta: f64, scale: f64) -> Vec<[f64; 2]> {
+/// The template points turned by `theta`, scaled, and rounded to whole pixels.
+fn rotated_offsets(points: &[PointPx], theta: f64, scale: f64) -> Vec<[i32; 2]> {
     let (c, s) = (theta.cos() * scale, theta.sin() * scale);
-    points.iter().map(|p| [c * p[0] - s * p[1], s * p[0] + c * p[1]]).collect()
+    points.iter().map(|p| [(c * p[0] - s * p[1]).round() as i32, (s * p[0] + c * p[1]).round() as i32]).collect()
 }
 
-/// Every `stride`-th point, so a level's template keeps about one point per level pixel.
-fn thinned(points: &[PointPx], stride: usize) -> Vec<PointPx> {
-    points.iter().step_by(stride.max(1)).copied().collect()
+/// About `count` points spread evenly over the template.
+fn thinned(points: &[PointPx], count: usize) -> Vec<PointPx> {
+    points.iter().step_by(points.len().div_ceil(count.max(1)).max(1)).copied().collect()
 }
 
 /// Finds the template in an online image. Returns [`VisionError::NotFound`] when no pose scores
@@ -249,29 +255,35 @@ pub fn locate(img: &GrayImage, template: &Template, params: &LocateParams) -> Re
     // Coarse: exhaustive over the top level, mark anywhere in view.
     let top = LEVELS - 1;
     let factor = (1 << top) as f64;
-    let top_points = thinned(&template.points, 1 << top);
+    let top_points = thinned(&template.points, 48);
     let extent = template.points.iter().map(|p| p[0].hypot(p[1])).fold(1.0, f64::max);
     let range = params.angle_range_deg.to_radians();
-    let angle_step = (1.5 * factor / extent).clamp(0.2f64.to_radians(), 3f64.to_radians());
+    let angle_step = (2.0 * factor / extent).clamp(0.2f64.to_radians(), 3f64.to_radians());
     let n_angles = (2.0 * range / angle_step).ceil() as usize + 1;
-    let min_top = (params.min_points_in_view >> top).max(6);
+    let min_top = (params.min_points_in_view * top_points.len() / template.points.len()).max(6);
     let mut candidates: Vec<Candidate> = Vec::new();
-    let truncation = 3.0 * 4.0; // thirds of a pixel at the top level: 4 px
+    // Distances in thirds of a level pixel: each point counts at most 4 px, and a pose whose
+    // mean reaches 2 px cannot be the frame.
+    let (cap, bound) = (12u16, 6.0);
     for k in 0..n_angles {
         let theta = -range + k as f64 * (2.0 * range / (n_angles - 1).max(1) as f64);
-        let rotated = rotate_all(&top_points, theta, 1.0 / factor);
-        for y in 0..maps[top].height {
-            for x in 0..maps[top].width {
-                if let Some(cost) = chamfer_cost(&maps[top], &rotated, x as f64, y as f64, min_top, truncation) {
+        let offsets = rotated_offsets(&top_points, theta, 1.0 / factor);
+        for y in 0..maps[top].height as i32 {
+            for x in 0..maps[top].width as i32 {
+                if let Some(cost) = chamfer_cost(&maps[top], &offsets, x, y, min_top, cap, bound) {
                     candidates.push(Candidate { u: x as f64, v: y as f64, theta, cost });
                 }
             }
+        }
+        if candidates.len() > 4096 {
+            candidates.sort_by(|a, b| a.cost.total_cmp(&b.cost));
+            candidates.truncate(512);
         }
     }
     candidates.sort_by(|a, b| a.cost.total_cmp(&b.cost));
     let mut seeds: Vec<Candidate> = Vec::new();
     for c in candidates {
-        if seeds.len() == 5 {
+        if seeds.len() == 3 {
             break;
         }
         if seeds.iter().all(|s| (s.u - c.u).hypot(s.v - c.v) > 3.0 || (s.theta - c.theta).abs() > 3.0 * angle_step) {
@@ -289,18 +301,18 @@ pub fn locate(img: &GrayImage, template: &Template, params: &LocateParams) -> Re
         let mut step = angle_step;
         for level in (0..top).rev() {
             let f = (1 << level) as f64;
-            let points = thinned(&template.points, 1 << level);
-            let min_in_view = (params.min_points_in_view >> level).max(6);
+            let points = thinned(&template.points, 300);
+            let min_in_view = (params.min_points_in_view * points.len() / template.points.len()).max(6);
             step /= 2.0;
             let (u0, v0, t0) = (c.u * 2.0, c.v * 2.0, c.theta);
             c.cost = f64::INFINITY;
             for da in -2..=2 {
                 let theta = t0 + da as f64 * step;
-                let rotated = rotate_all(&points, theta, 1.0 / f);
+                let offsets = rotated_offsets(&points, theta, 1.0 / f);
                 for dy in -2..=2 {
                     for dx in -2..=2 {
                         let (u, v) = (u0 + dx as f64, v0 + dy as f64);
-                        if let Some(cost) = chamfer_cost(&maps[level], &rotated, u, v, min_in_view, 3.0 * 8.0) {
+                        if let Some(cost) = chamfer_cost(&maps[level], &offsets, u as i32, v as i32, min_in_view, cap, bound) {
                             if cost < c.cost {
                                 c = Candidate { u, v, theta, cost };
                             }
@@ -319,8 +331,13 @@ pub fn locate(img: &GrayImage, template: &Template, params: &LocateParams) -> Re
     let pose = best.ok_or_else(|| not_found(0.0, "no candidate survived the fine search".into()))?;
 
     // Score and directed Hausdorff distance at the integer pose.
-    let rotated = rotate_all(&template.points, pose.theta, 1.0);
-    let distances: Vec<f64> = rotated.iter().filter_map(|q| maps[0].at(pose.u + q[0], pose.v + q[1])).map(|d| d as f64 / 3.0).collect();
+    let (c, s) = (pose.theta.cos(), pose.theta.sin());
+    let distances: Vec<f64> = template
+        .points
+        .iter()
+        .filter_map(|p| maps[0].at(pose.u + c * p[0] - s * p[1], pose.v + s * p[0] + c * p[1]))
+        .map(|d| d as f64 / 3.0)
+        .collect();
     let in_view = distances.len();
     let score = distances.iter().filter(|&&d| d <= 2.0).count() as f64 / in_view.max(1) as f64;
     if in_view < params.min_points_in_view {

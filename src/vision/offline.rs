@@ -131,14 +131,30 @@ pub fn analyze(img: &GrayImage, params: &OfflineParams) -> Result<OfflineResult,
         clock = now;
     };
 
-    let blurred = preprocess::gaussian_blur(img, params.blur_sigma)?;
+    // Segmentation runs only inside the box holding the bright pixels (found on a 4-px grid of
+    // the raw image against its Otsu level): everything outside it is background anyway.
+    const GRID: usize = 4;
+    let mut histogram = [0u64; 256];
+    let (w, raw) = (img.width() as usize, img.as_raw());
+    for row in raw.chunks_exact(w).step_by(GRID) {
+        for x in (0..w).step_by(GRID) {
+            histogram[row[x] as usize] += 1;
+        }
+    }
+    let roi = bright_box(img, preprocess::otsu_level_of_histogram(&histogram), GRID, 12)
+        .ok_or_else(|| VisionError::NoOutline { reason: "no pixel above the Otsu level".into() })?;
+    let crop = image::imageops::crop_imm(img, roi.0, roi.1, roi.2, roi.3).to_image();
+    let blurred = preprocess::gaussian_blur(&crop, params.blur_sigma)?;
     lap(&mut timing.blur);
     let level = preprocess::otsu_level(&blurred);
     let binary = preprocess::threshold(&blurred, level);
     lap(&mut timing.threshold);
     let closed = preprocess::close(&binary, StructuringElement::Rect { width: params.close_size, height: params.close_size })?;
     lap(&mut timing.close);
-    let borders = contours::find_contours(&closed);
+    let mut borders = contours::find_contours(&closed);
+    for b in &mut borders {
+        b.points.iter_mut().for_each(|p| *p = [p[0] + roi.0 as i32, p[1] + roi.1 as i32]);
+    }
     lap(&mut timing.contours);
 
     let (outer_index, outer) = largest_outer_border(&borders, img, params)?;
@@ -154,6 +170,30 @@ pub fn analyze(img: &GrayImage, params: &OfflineParams) -> Result<OfflineResult,
     lap(&mut timing.circles);
     timing.total = timing.blur + timing.threshold + timing.close + timing.contours + timing.rectangle + timing.circles;
     Ok(OfflineResult { outline, holes, threshold_level: level, timing_ms: timing })
+}
+
+/// Box (x, y, width, height) around the pixels brighter than `level` on a `step`-px grid, grown by
+/// `step + margin` px and clipped to the image; `None` when no sampled pixel is brighter.
+fn bright_box(img: &GrayImage, level: u8, step: usize, margin: usize) -> Option<(u32, u32, u32, u32)> {
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    let (mut x0, mut y0, mut x1, mut y1) = (usize::MAX, usize::MAX, 0, 0);
+    for (y, row) in img.as_raw().chunks_exact(w).enumerate().step_by(step) {
+        for x in (0..w).step_by(step) {
+            if row[x] > level {
+                x0 = x0.min(x);
+                x1 = x1.max(x);
+                y0 = y0.min(y);
+                y1 = y1.max(y);
+            }
+        }
+    }
+    if x0 == usize::MAX {
+        return None;
+    }
+    let grow = step + margin;
+    let (x0, y0) = (x0.saturating_sub(grow), y0.saturating_sub(grow));
+    let (x1, y1) = ((x1 + grow).min(w - 1), (y1 + grow).min(h - 1));
+    Some((x0 as u32, y0 as u32, (x1 - x0 + 1) as u32, (y1 - y0 + 1) as u32))
 }
 
 /// The outer border enclosing the largest area that does not touch the image border.
@@ -204,7 +244,7 @@ fn fit_outline(img: &GrayImage, outer: &Contour) -> Result<Outline, VisionError>
     }
     let rect = rect_from_corners(&fitted);
     let level = (inside_level + outside_level) / 2.0;
-    let contour_px = contours::refine_border(img, &traced, level, 3.0);
+    let contour_px = contours::refine_border(img, &traced, level, 2.0);
     Ok(Outline {
         center_px: rect.center,
         angle_deg: rect.angle_deg,

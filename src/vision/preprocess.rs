@@ -36,40 +36,43 @@ fn integer_gaussian_kernel(sigma: f64) -> Vec<u32> {
     weights
 }
 
-/// Convolves rows then columns with the integer kernel `k` (sum 256), replicating borders.
+/// Convolves rows then columns with the integer kernel `k` (sum 256), replicating borders; the
+/// row pass is rounded back to 8 bits so both passes run on 16-bit lanes.
 fn separable_blur(img: &GrayImage, k: &[u32]) -> GrayImage {
     let (w, h) = (img.width() as usize, img.height() as usize);
     let r = k.len() / 2;
     let src = img.as_raw();
-    let mut tmp = vec![0u16; w * h];
+    let mut rows = vec![0u8; w * h];
     let mut padded = vec![0u8; w + 2 * r];
+    let mut acc = vec![0u16; w];
+    // Weights sum to 256, so a u16 accumulator cannot overflow (255·256 < 2^16).
+    let weights: Vec<u16> = k.iter().map(|&x| x as u16).collect();
     for y in 0..h {
         let row = &src[y * w..(y + 1) * w];
         padded[..r].fill(row[0]);
         padded[r..r + w].copy_from_slice(row);
         padded[r + w..].fill(row[w - 1]);
-        let out = &mut tmp[y * w..(y + 1) * w];
-        // Weights sum to 256, so the u16 accumulator cannot overflow (255·256 < 2^16).
-        for (j, &kw) in k.iter().enumerate() {
-            let kw = kw as u16;
-            for (o, &p) in out.iter_mut().zip(&padded[j..j + w]) {
-                *o += p as u16 * kw;
+        acc.fill(0);
+        for (j, &kw) in weights.iter().enumerate() {
+            for (a, &p) in acc.iter_mut().zip(&padded[j..j + w]) {
+                *a = a.wrapping_add(p as u16 * kw);
             }
+        }
+        for (o, &a) in rows[y * w..(y + 1) * w].iter_mut().zip(&acc) {
+            *o = ((a as u32 + 128) >> 8) as u8;
         }
     }
     let mut out = vec![0u8; w * h];
-    let mut acc = vec![0u32; w];
     for y in 0..h {
-        acc.fill(1 << 15);
-        for (j, &kw) in k.iter().enumerate() {
+        acc.fill(0);
+        for (j, &kw) in weights.iter().enumerate() {
             let yy = (y + j).saturating_sub(r).min(h - 1);
-            let row = &tmp[yy * w..(yy + 1) * w];
-            for (a, &p) in acc.iter_mut().zip(row) {
-                *a += p as u32 * kw;
+            for (a, &p) in acc.iter_mut().zip(&rows[yy * w..(yy + 1) * w]) {
+                *a = a.wrapping_add(p as u16 * kw);
             }
         }
         for (o, &a) in out[y * w..(y + 1) * w].iter_mut().zip(&acc) {
-            *o = (a >> 16) as u8;
+            *o = ((a as u32 + 128) >> 8) as u8;
         }
     }
     GrayImage::from_raw(w as u32, h as u32, out).expect("buffer size matches")
@@ -78,6 +81,31 @@ fn separable_blur(img: &GrayImage, k: &[u32]) -> GrayImage {
 /// Otsu's threshold level of an 8-bit image (imageproc's implementation).
 pub fn otsu_level(img: &GrayImage) -> u8 {
     imageproc::contrast::otsu_level(img)
+}
+
+/// Otsu's level of a 256-bin histogram: the level `t` maximising the between-class variance of
+/// the classes `<= t` and `> t` (0 for an empty or single-valued histogram).
+pub fn otsu_level_of_histogram(histogram: &[u64; 256]) -> u8 {
+    let total: u64 = histogram.iter().sum();
+    let sum_all: f64 = histogram.iter().enumerate().map(|(i, &n)| i as f64 * n as f64).sum();
+    let (mut best, mut best_level) = (-1.0, 0u8);
+    let (mut count_low, mut sum_low) = (0u64, 0.0);
+    for (t, &n) in histogram.iter().enumerate() {
+        count_low += n;
+        sum_low += t as f64 * n as f64;
+        let count_high = total - count_low;
+        if count_low == 0 || count_high == 0 {
+            continue;
+        }
+        let mean_low = sum_low / count_low as f64;
+        let mean_high = (sum_all - sum_low) / count_high as f64;
+        let between = count_low as f64 * count_high as f64 * (mean_low - mean_high).powi(2);
+        if between > best {
+            best = between;
+            best_level = t as u8;
+        }
+    }
+    best_level
 }
 
 /// Fixed threshold: foreground where the pixel is strictly greater than `level`.
@@ -198,13 +226,13 @@ impl StructuringElement {
 
 /// Binary dilation (max filter); pixels outside the image count as background.
 pub fn dilate(img: &GrayImage, element: StructuringElement) -> Result<GrayImage, VisionError> {
-    rank_filter(img, element, true)
+    rank_filter::<true>(img, element)
 }
 
 /// Binary erosion (min filter); pixels outside the image count as foreground, so regions touching
 /// the border do not shrink away from it.
 pub fn erode(img: &GrayImage, element: StructuringElement) -> Result<GrayImage, VisionError> {
-    rank_filter(img, element, false)
+    rank_filter::<false>(img, element)
 }
 
 /// Opening: erosion then dilation (removes foreground specks smaller than the element).
@@ -217,9 +245,10 @@ pub fn close(img: &GrayImage, element: StructuringElement) -> Result<GrayImage, 
     erode(&dilate(img, element)?, element)
 }
 
-/// Max (`is_max`) or min filter over the element: horizontal running extremes for each distinct
+/// Max (`IS_MAX`) or min filter over the element: horizontal running extremes for each distinct
 /// row half-width, then a vertical combination.
-fn rank_filter(img: &GrayImage, element: StructuringElement, is_max: bool) -> Result<GrayImage, VisionError> {
+fn rank_filter<const IS_MAX: bool>(img: &GrayImage, element: StructuringElement) -> Result<GrayImage, VisionError> {
+    let is_max = IS_MAX;
     let half_widths = element.row_half_widths()?;
     let (w, h) = (img.width() as usize, img.height() as usize);
     let src = img.as_raw();
@@ -348,6 +377,21 @@ mod tests {
                 assert_eq!(dilate(&img, el).unwrap(), reference_rank(&img, el, true));
                 assert_eq!(erode(&img, el).unwrap(), reference_rank(&img, el, false));
             }
+        }
+    }
+
+    #[test]
+    fn histogram_otsu_matches_imageproc() {
+        let mut rng = ChaCha8Rng::seed_from_u64(21);
+        for _ in 0..10 {
+            let (a, b) = (rng.random_range(20..120u8), rng.random_range(130..240u8));
+            let img = GrayImage::from_fn(40, 30, |_, _| image::Luma([if rng.random_bool(0.4) { a } else { b }.saturating_add(rng.random_range(0..9))]));
+            let mut histogram = [0u64; 256];
+            img.as_raw().iter().for_each(|&p| histogram[p as usize] += 1);
+            let ours = otsu_level_of_histogram(&histogram);
+            // Both levels separate the two modes the same way.
+            let split = |t: u8| img.as_raw().iter().filter(|&&p| p > t).count();
+            assert_eq!(split(ours), split(otsu_level(&img)));
         }
     }
 
