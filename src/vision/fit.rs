@@ -321,7 +321,8 @@ mod tests {
     fn min_area_rect_beats_every_sampled_direction() {
         let mut rng = ChaCha8Rng::seed_from_u64(11);
         for _ in 0..30 {
-            let pts = random_points(&mut rng, rng.random_range(3..60));
+            let n = rng.random_range(3..60);
+            let pts = random_points(&mut rng, n);
             let rect = min_area_rect(&pts).unwrap();
             // Slow reference: brute force over 0.05° steps never finds a smaller box.
             for step in 0..3600 {
@@ -351,7 +352,8 @@ mod tests {
     fn enclosing_circle_is_minimal_against_brute_force() {
         let mut rng = ChaCha8Rng::seed_from_u64(5);
         for _ in 0..30 {
-            let pts = random_points(&mut rng, rng.random_range(1..25));
+            let n = rng.random_range(1..25);
+            let pts = random_points(&mut rng, n);
             let c = min_enclosing_circle(&pts).unwrap();
             assert!(pts.iter().all(|p| (p[0] - c.center[0]).hypot(p[1] - c.center[1]) <= c.radius + 1e-6));
             // Brute force: the smallest circle through 2 or 3 of the points that holds them all.

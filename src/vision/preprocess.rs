@@ -371,7 +371,8 @@ mod tests {
     fn morphology_matches_direct_reference() {
         let mut rng = ChaCha8Rng::seed_from_u64(7);
         for _ in 0..20 {
-            let img = random_binary(&mut rng, rng.random_range(1..30), rng.random_range(1..30));
+            let (iw, ih) = (rng.random_range(1..30), rng.random_range(1..30));
+            let img = random_binary(&mut rng, iw, ih);
             let (w, h) = (rng.random_range(1..8), rng.random_range(1..8));
             for el in [StructuringElement::Rect { width: w, height: h }, StructuringElement::Ellipse { width: w, height: h }] {
                 assert_eq!(dilate(&img, el).unwrap(), reference_rank(&img, el, true));
