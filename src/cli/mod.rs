@@ -3,7 +3,9 @@
 //!
 //! Exit codes: 0 ok, 1 acceptance thresholds not met, 2 bad input or internal error.
 
+mod analyze;
 mod check;
+mod locate;
 
 use clap::{Parser, Subcommand};
 
@@ -24,6 +26,10 @@ pub struct Cli {
 pub enum Command {
     /// Validate a frame model or a scenario file; exit 0 if it is good, 2 with the problem if not.
     Check(check::CheckArgs),
+    /// Offline measurement of a frame photo: outer rectangle, holes, timing (JSON with --json).
+    Analyze(analyze::AnalyzeArgs),
+    /// Online location of a frame by edge template matching: mark point p4 and angle θ.
+    Locate(locate::LocateArgs),
 }
 
 /// Run the command line; returns the process exit code.
@@ -31,6 +37,8 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
     match cli.command {
         None => default_run(),
         Some(Command::Check(args)) => check::run(&args),
+        Some(Command::Analyze(args)) => analyze::run(&args),
+        Some(Command::Locate(args)) => locate::run(&args),
     }
 }
 
