@@ -245,7 +245,7 @@ pub fn locate(img: &GrayImage, template: &Template, params: &LocateParams) -> Re
     let edge_map = edges::canny(img, &params.canny)?;
     let (w, h) = (img.width() as usize, img.height() as usize);
     let mut masks = vec![(edge_map.mask.as_raw().iter().map(|&m| m != 0).collect::<Vec<bool>>(), w, h)];
-    const LEVELS: usize = 4;
+    const LEVELS: usize = 5;
     for _ in 1..LEVELS {
         let (m, lw, lh) = masks.last().expect("level 0");
         masks.push(DistanceMap::downsampled(m, *lw, *lh));
