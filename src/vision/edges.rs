@@ -166,7 +166,7 @@ mod tests {
     fn subpixel_points_of_a_straight_edge_lie_on_it() {
         // Anti-aliased edge u = 20.3 + 0.1·v (dark on the left, bright on the right), area coverage.
         let img = GrayImage::from_fn(48, 40, |x, y| {
-            let mut cover = 0.0;
+            let mut cover = 0.0f64;
             for s in 0..16 {
                 for t in 0..16 {
                     let (u, v) = (x as f64 - 0.5 + (s as f64 + 0.5) / 16.0, y as f64 - 0.5 + (t as f64 + 0.5) / 16.0);
@@ -175,7 +175,7 @@ mod tests {
                     }
                 }
             }
-            image::Luma([(50.0 + 150.0 * cover as f64).round() as u8])
+            image::Luma([(50.0 + 150.0 * cover).round() as u8])
         });
         let edges = canny(&img, &CannyParams::default()).unwrap();
         let inner: Vec<_> = edges.points.iter().filter(|p| (5.0..35.0).contains(&p.position[1])).collect();

@@ -80,7 +80,8 @@ impl Template {
         let bad = |reason: String| VisionError::BadTemplate { path: path.to_path_buf(), reason };
         let text = std::fs::read_to_string(path).map_err(|e| bad(format!("cannot read: {e}")))?;
         let t: Template = serde_json::from_str(&text).map_err(|e| bad(format!("not a template: {e}")))?;
-        if t.points.len() < 20 || !(t.mm_per_px > 0.0) || !(t.corner_radius_px >= 0.0) || t.points.iter().flatten().any(|v| !v.is_finite()) {
+        let positive = |v: f64| v.is_finite() && v > 0.0;
+        if t.points.len() < 20 || !positive(t.mm_per_px) || !(positive(t.corner_radius_px) || t.corner_radius_px == 0.0) || t.points.iter().flatten().any(|v| !v.is_finite()) {
             return Err(bad("needs at least 20 finite points, mm_per_px > 0 and corner_radius_px >= 0".into()));
         }
         Ok(t)
@@ -312,10 +313,10 @@ pub fn locate(img: &GrayImage, template: &Template, params: &LocateParams) -> Re
                 for dy in -2..=2 {
                     for dx in -2..=2 {
                         let (u, v) = (u0 + dx as f64, v0 + dy as f64);
-                        if let Some(cost) = chamfer_cost(&maps[level], &offsets, u as i32, v as i32, min_in_view, cap, bound) {
-                            if cost < c.cost {
-                                c = Candidate { u, v, theta, cost };
-                            }
+                        if let Some(cost) = chamfer_cost(&maps[level], &offsets, u as i32, v as i32, min_in_view, cap, bound)
+                            && cost < c.cost
+                        {
+                            c = Candidate { u, v, theta, cost };
                         }
                     }
                 }

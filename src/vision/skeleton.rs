@@ -49,7 +49,8 @@ pub fn thin(binary: &GrayImage) -> GrayImage {
                     let count = n.iter().filter(|&&b| b).count();
                     let transitions = (0..8).filter(|&i| !n[i] && n[(i + 1) % 8]).count();
                     let (p2, p4, p6, p8) = (n[0], n[2], n[4], n[6]);
-                    let cond = if pass == 0 { !(p2 && p4 && p6) && !(p4 && p6 && p8) } else { !(p2 && p4 && p8) && !(p2 && p6 && p8) };
+                    // First pass: P2·P4·P6 = 0 and P4·P6·P8 = 0; second pass: P2·P4·P8 = 0 and P2·P6·P8 = 0.
+                    let cond = if pass == 0 { !p4 || !p6 || (!p2 && !p8) } else { !p2 || !p8 || (!p4 && !p6) };
                     if (2..=6).contains(&count) && transitions == 1 && cond {
                         removal.push(y as usize * w + x as usize);
                     }
