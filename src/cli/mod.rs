@@ -3,8 +3,10 @@
 //!
 //! Exit codes: 0 ok, 1 acceptance thresholds not met, 2 bad input or internal error.
 
+mod analyze;
 mod calibrate;
 mod check;
+mod locate;
 mod render;
 
 use clap::{Parser, Subcommand};
@@ -30,6 +32,10 @@ pub enum Command {
     Calibrate(calibrate::CalibrateArgs),
     /// Render a scenario's camera views as PNG files.
     Render(render::RenderArgs),
+    /// Offline measurement of a frame photo: outer rectangle, holes, timing (JSON with --json).
+    Analyze(analyze::AnalyzeArgs),
+    /// Online location of a frame by edge template matching: mark point p4 and angle θ.
+    Locate(locate::LocateArgs),
 }
 
 /// Run the command line; returns the process exit code.
@@ -39,6 +45,8 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
         Some(Command::Check(args)) => check::run(&args),
         Some(Command::Calibrate(args)) => calibrate::run(&args),
         Some(Command::Render(args)) => render::run(&args),
+        Some(Command::Analyze(args)) => analyze::run(&args),
+        Some(Command::Locate(args)) => locate::run(&args),
     }
 }
 
