@@ -4,9 +4,12 @@
 //! `scenario` → `world` → `render` → `vision` / `calib` / `grasp` → (control, trial, metrics).
 
 pub mod calib;
+pub mod control;
 pub mod geom;
 pub mod grasp;
+pub mod metrics;
 pub mod render;
 pub mod scenario;
+pub mod trial;
 pub mod vision;
 pub mod world;

@@ -8,6 +8,7 @@ mod calibrate;
 mod check;
 mod locate;
 mod render;
+mod run;
 
 use clap::{Parser, Subcommand};
 
@@ -36,6 +37,8 @@ pub enum Command {
     Analyze(analyze::AnalyzeArgs),
     /// Online location of a frame by edge template matching: mark point p4 and angle θ.
     Locate(locate::LocateArgs),
+    /// Run a scenario's trials in the closed loop and report (exit 1 if acceptance is not met).
+    Run(run::RunArgs),
 }
 
 /// Run the command line; returns the process exit code.
@@ -47,6 +50,7 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
         Some(Command::Render(args)) => render::run(&args),
         Some(Command::Analyze(args)) => analyze::run(&args),
         Some(Command::Locate(args)) => locate::run(&args),
+        Some(Command::Run(args)) => run::run(&args),
     }
 }
 
@@ -54,5 +58,8 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
 fn default_run() -> anyhow::Result<i32> {
     let scenario = celltwin::scenario::Scenario::default_embedded()?;
     println!("default scenario `{}`: {} cell, {} trials of {}", scenario.spec.name, format!("{:?}", scenario.spec.cell).to_lowercase(), scenario.spec.trials, scenario.spec.frames.join(", "));
-    Ok(0)
+    let out = std::path::Path::new("out");
+    let summary = run::run_scenario(&scenario, out, true)?;
+    run::print_table(&summary, out);
+    Ok(if summary.acceptance.met { 0 } else { 1 })
 }

@@ -1,0 +1,131 @@
+//! `celltwin run SCENARIO [--trials N] [--seed S] [--out DIR] [--json]`: run a scenario's trials
+//! in the closed loop, write `summary.json`, `trials.jsonl` (appended and flushed per trial) and
+//! PNGs of the failed trials' online frames (and a few successes) under DIR/renders/, and print
+//! the summary. Exit 1 if the acceptance thresholds are not met.
+
+use std::fs::{self, File};
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::Context;
+use celltwin::metrics::{Stats, Summary, summarise};
+use celltwin::scenario::Scenario;
+use celltwin::trial::{OutcomeClass, Twin, overlay};
+
+/// Successful trials drawn for comparison with the failures.
+const SUCCESS_RENDERS: usize = 3;
+
+/// Arguments of `run`.
+#[derive(Debug, clap::Args)]
+pub struct RunArgs {
+    /// The scenario file (default: the embedded default scenario).
+    pub scenario: Option<PathBuf>,
+    /// Number of trials (default: the scenario's).
+    #[arg(long)]
+    pub trials: Option<u32>,
+    /// Seed (default: the scenario's).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Output directory.
+    #[arg(long, default_value = "out")]
+    pub out: PathBuf,
+    /// Print the summary as JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Run the trials and report; the exit code says whether the acceptance was met.
+pub fn run(args: &RunArgs) -> anyhow::Result<i32> {
+    let mut scenario = match &args.scenario {
+        Some(path) => Scenario::load(path)?,
+        None => Scenario::default_embedded()?,
+    };
+    if let Some(n) = args.trials {
+        anyhow::ensure!(n > 0, "--trials must be at least 1");
+        scenario.spec.trials = n;
+    }
+    if let Some(seed) = args.seed {
+        scenario.spec.seed = seed;
+    }
+    let summary = run_scenario(&scenario, &args.out, !args.json)?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        print_table(&summary, &args.out);
+    }
+    Ok(if summary.acceptance.met { 0 } else { 1 })
+}
+
+/// Run every trial of `scenario`, writing the outputs under `out`.
+pub fn run_scenario(scenario: &Scenario, out: &Path, progress: bool) -> anyhow::Result<Summary> {
+    let started = Instant::now();
+    let renders = out.join("renders");
+    fs::create_dir_all(&renders).with_context(|| format!("cannot create {}", renders.display()))?;
+    let twin = Twin::new(scenario)?;
+    let setup_wall_s = started.elapsed().as_secs_f64();
+    fs::write(out.join("setup.json"), serde_json::to_string_pretty(&twin.setup_report())?).with_context(|| format!("cannot write {}", out.join("setup.json").display()))?;
+    let jsonl_path = out.join("trials.jsonl");
+    let mut jsonl = BufWriter::new(File::create(&jsonl_path).with_context(|| format!("cannot create {}", jsonl_path.display()))?);
+    let (mut records, mut walls) = (Vec::new(), Vec::new());
+    let mut successes_drawn = 0;
+    for index in 0..u64::from(scenario.spec.trials) {
+        let run = twin.run_trial(index)?;
+        serde_json::to_writer(&mut jsonl, &run.record)?;
+        jsonl.write_all(b"\n")?;
+        jsonl.flush()?;
+        let success = run.record.outcome.class == OutcomeClass::Success;
+        if let Some(capture) = &run.capture
+            && (!success || successes_drawn < SUCCESS_RENDERS)
+        {
+            successes_drawn += usize::from(success);
+            let name = format!("trial-{index:05}-{}.png", run.record.outcome.class.name());
+            overlay::annotate(capture, &run.record, &twin.setup, scenario, twin.model_of(index)).save(renders.join(&name)).with_context(|| format!("cannot write {name}"))?;
+        }
+        if progress && !success {
+            eprintln!("trial {index} ({}): {} — {}", run.record.model, run.record.outcome.class.name(), run.record.outcome.cause);
+        }
+        records.push(run.record);
+        walls.push(run.wall);
+    }
+    let summary = summarise(&scenario.spec.name, &records, &walls, started.elapsed().as_secs_f64(), setup_wall_s, &scenario.spec.acceptance);
+    fs::write(out.join("summary.json"), serde_json::to_string_pretty(&summary)?).with_context(|| format!("cannot write {}", out.join("summary.json").display()))?;
+    Ok(summary)
+}
+
+fn row(name: &str, unit: &str, s: Option<Stats>) {
+    match s {
+        Some(s) => println!("  {name:<22} {:>9.4} {:>9.4} {:>9.4} {:>9.4} {:>9.4}  {unit}", s.max, s.mean, s.std, s.p95, s.p99),
+        None => println!("  {name:<22} {:>9}", "—"),
+    }
+}
+
+/// The summary as a table.
+pub fn print_table(s: &Summary, out: &Path) {
+    println!("scenario `{}`: {} trials, {} successes ({:.1} %)", s.scenario, s.trials, s.successes, 100.0 * s.success_rate);
+    println!("  {:<22} {:>9} {:>9} {:>9} {:>9} {:>9}", "", "max|e|", "mean", "std", "p95|e|", "p99|e|");
+    row("place error x", "mm", s.place_error_mm.x);
+    row("place error y", "mm", s.place_error_mm.y);
+    row("place error angle", "deg", s.place_error_deg);
+    row("vision error x", "mm", s.vision_error_mm.x);
+    row("vision error y", "mm", s.vision_error_mm.y);
+    row("vision error angle", "deg", s.vision_error_deg);
+    row("cycle time", "s (simulated)", s.cycle_time_s);
+    for (class, n) in &s.failures {
+        println!("  failures: {class}: {n}");
+    }
+    let w = &s.wall_per_trial.mean_per_trial;
+    println!(
+        "  wall per trial: {:.1} ms (physics {:.1}, render {:.1}, vision {:.1}, planning {:.2}); {:.1} trials/s; setup {:.2} s; total {:.2} s",
+        w.total_s * 1e3,
+        w.physics_s * 1e3,
+        w.render_s * 1e3,
+        w.vision_s * 1e3,
+        w.planning_s * 1e3,
+        s.wall_per_trial.trials_per_s,
+        s.setup_wall_s,
+        s.wall_s
+    );
+    println!("  acceptance: {}", if s.acceptance.met { "met".to_string() } else { format!("NOT met: {}", s.acceptance.missed.join("; ")) });
+    println!("  outputs: {}/summary.json, trials.jsonl, setup.json, renders/", out.display());
+}

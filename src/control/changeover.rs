@@ -1,0 +1,148 @@
+//! The offline stage of seed 000 (§4.1–4.2, §4.4): what the cell learns at a changeover from the
+//! offline camera's photos of a new frame model — the pixel calibration (eq. 8, Table 8), the
+//! measured outline and holes, the hole-avoiding grasp plan, Mark0 (eqs. 12–13) and the online
+//! locate template built from the measured outline. Only images and nominal specs go in.
+
+use image::GrayImage;
+use serde::{Deserialize, Serialize};
+
+use super::ControlError;
+use super::guidance::{MarkOffset, offline_mark};
+use crate::calib::{PixelScale, pixel_scale};
+use crate::geom::{P2, Polygon};
+use crate::grasp::{GraspInput, GraspPlan, HoleShape, NozzleSquare, OutlineMeasure, SearchMode, SearchParams, plan_grasp};
+use crate::scenario::Suction;
+use crate::vision::{OfflineParams, OfflineResult, PointPx, Template, analyze};
+
+/// How far from p4 the online template reaches, online px (the corner and about 70 mm of
+/// each side at 0.245 mm/px).
+pub const TEMPLATE_EXTENT_PX: f64 = 300.0;
+
+/// What the changeover learnt about one frame model.
+#[derive(Debug, Clone)]
+pub struct FramePlan {
+    /// The frame model's name.
+    pub model: String,
+    /// The offline measurement the plan was made from.
+    pub offline: OfflineResult,
+    /// The grasp plan, in offline image px.
+    pub grasp: GraspPlan,
+    /// Mark0: the grasp point relative to p4.
+    pub grip: MarkOffset,
+    /// The outline centre relative to p4 (for reporting where the frame is).
+    pub centre: MarkOffset,
+    /// The suction rotation γ relative to the frame's axis, degrees (image sense).
+    pub gamma_deg: f64,
+    /// The grasp point in the frame's local coordinates (x along its length, y across, origin at
+    /// the outline centre), mm.
+    pub grip_local_mm: [f64; 2],
+    /// The online locate template, scaled to the online camera.
+    pub template: Template,
+    /// The frame's nominal thickness (from its drawing), mm.
+    pub thickness_mm: f64,
+}
+
+/// Eq. 8 over several offline photos (Table 8): each photo's measured outline perimeter against
+/// the drawing's perimeter `perimeter_mm`.
+pub fn pixel_calibration(images: &[GrayImage], perimeter_mm: f64) -> Result<PixelScale, ControlError> {
+    let measured = images
+        .iter()
+        .map(|img| analyze(img, &OfflineParams::default()).map(|r| r.outline.perimeter_px))
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(pixel_scale(&measured, &vec![perimeter_mm; measured.len()])?)
+}
+
+fn p2(p: PointPx) -> P2 {
+    P2::new(p[0], p[1])
+}
+
+/// The planner's input from the offline measurement (px).
+pub fn grasp_input(offline: &OfflineResult) -> GraspInput {
+    let o = &offline.outline;
+    let holes = offline
+        .holes
+        .iter()
+        .map(|h| if h.circular { HoleShape::Circle { center: p2(h.center_px), radius: h.radius_px } } else { HoleShape::Polygon(Polygon::new(h.contour_px.iter().copied().map(p2).collect())) })
+        .collect();
+    GraspInput {
+        outline: OutlineMeasure {
+            center: p2(o.center_px),
+            angle_rad: o.angle_deg.to_radians(),
+            corners: o.corners_px.map(p2),
+            contour: Some(Polygon::new(o.contour_px.iter().copied().map(p2).collect())),
+        },
+        holes,
+    }
+}
+
+/// Plan a frame model from one offline photo: measure it, plan the grasp with `mode` for the
+/// nominal suction head (scaled by the calibrated `d_p_mm_per_px`), and build the online template
+/// at `online_mm_per_px`; `thickness_mm` is the drawing's.
+pub fn plan_frame(model: &str, thickness_mm: f64, image: &GrayImage, d_p_mm_per_px: f64, online_mm_per_px: f64, suction: &Suction, mode: SearchMode) -> Result<FramePlan, ControlError> {
+    let offline = analyze(image, &OfflineParams::default())?;
+    let square = NozzleSquare { pitch: suction.pitch_mm / d_p_mm_per_px, radius: suction.nozzle_radius_mm / d_p_mm_per_px };
+    let grasp = plan_grasp(&grasp_input(&offline), &square, &SearchParams::new(mode, &square))?;
+    if !grasp.feasible {
+        return Err(ControlError::NoFeasibleGrasp { model: model.to_string(), overlap_mm2: grasp.overlap_area * d_p_mm_per_px * d_p_mm_per_px });
+    }
+    let o = &offline.outline;
+    let p4 = o.corners_px[3];
+    let offset = |p: PointPx| {
+        let (d, t) = offline_mark(p, p4, o.angle_deg);
+        MarkOffset { d_offline_mm: d * d_p_mm_per_px, vartheta_deg: t }
+    };
+    let grip_px = [grasp.center.x, grasp.center.y];
+    let (s, c) = o.angle_deg.to_radians().sin_cos();
+    let (du, dv) = (grip_px[0] - o.center_px[0], grip_px[1] - o.center_px[1]);
+    // Image axes along and across the frame; image v points down, the frame's y up.
+    let grip_local_mm = [(du * c + dv * s) * d_p_mm_per_px, -(-du * s + dv * c) * d_p_mm_per_px];
+    let template = Template::from_outline(o, d_p_mm_per_px, online_mm_per_px, TEMPLATE_EXTENT_PX)?;
+    Ok(FramePlan {
+        model: model.to_string(),
+        grip: offset(grip_px),
+        centre: offset(o.center_px),
+        gamma_deg: grasp.gamma.to_degrees(),
+        grip_local_mm,
+        grasp,
+        template,
+        offline,
+        thickness_mm,
+    })
+}
+
+/// The summary of a frame plan that reports carry (Table 7's columns and the plan).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FramePlanSummary {
+    /// The frame model.
+    pub model: String,
+    /// The grasp point O_j in the offline image, px.
+    pub grip_px: PointPx,
+    /// The mark point p4 in the offline image, px.
+    pub p4_px: PointPx,
+    /// d_offline (eq. 12), px.
+    pub d_offline_px: f64,
+    /// d_offline, mm.
+    pub d_offline_mm: f64,
+    /// ϑ relative to the frame axis, degrees.
+    pub vartheta_deg: f64,
+    /// γ, degrees.
+    pub gamma_deg: f64,
+    /// Smallest cup-to-edge clearance of the plan, mm.
+    pub clearance_mm: f64,
+}
+
+impl FramePlan {
+    /// The reported summary, with the pixel size `d_p_mm_per_px` the plan was made at.
+    pub fn summary(&self, d_p_mm_per_px: f64) -> FramePlanSummary {
+        FramePlanSummary {
+            model: self.model.clone(),
+            grip_px: [self.grasp.center.x, self.grasp.center.y],
+            p4_px: self.offline.outline.corners_px[3],
+            d_offline_px: self.grip.d_offline_mm / d_p_mm_per_px,
+            d_offline_mm: self.grip.d_offline_mm,
+            vartheta_deg: self.grip.vartheta_deg,
+            gamma_deg: self.gamma_deg,
+            clearance_mm: self.grasp.clearance * d_p_mm_per_px,
+        }
+    }
+}

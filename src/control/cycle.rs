@@ -1,0 +1,484 @@
+//! One loading cycle of seed 000 Figure 3 as a state machine driven by the cell's IO: pallet in
+//! → photo-eye → clamp → photo position → light on, capture, light off → locate → Mark1 → Mark2
+//! (eqs. 14–15) → TCP compensation (eqs. 16–17) → robot coordinates (eq. 20) → P1 at (θ + γ) →
+//! descend, vacuum, switches → lift → P2, turned to the place angle → P3 (eq. 18) → vacuum off →
+//! lift → release the pallet.
+//!
+//! [`LoadCycle::step`] is called once per world step; it reads the IO, issues commands and moves
+//! on when the signals it waits for arrive. Faults end the cycle with the vacuum off and the pallet
+//! released, and are reported with their cause.
+
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+
+use super::guidance::{Compensation, frame_point, mark2, quarter_turn_residue, robot_angle_deg, tcp_paper, tcp_vector, wrap_deg};
+use super::{CellHardware, ControlError, FramePlan};
+use crate::calib::PixelToRobot;
+use crate::scenario::ScenarioFile;
+use crate::vision::{self, LocateParams, PointPx};
+use crate::world::{CameraId, GantryTarget, NOZZLES, Observation, Station};
+
+/// How far the cups are pressed onto the frame's top face at the pick, mm (within the bellows'
+/// stroke).
+const PICK_PRESS_MM: f64 = 0.5;
+/// Gap left under the frame when it is let go over the fixture, mm.
+const PLACE_GAP_MM: f64 = 0.2;
+/// Longest wait for the clamp's signal, s.
+const CLAMP_TIMEOUT_S: f64 = 1.0;
+/// Longest wait for the vacuum switches after the valve opens, s.
+const SEAL_TIMEOUT_S: f64 = 0.3;
+/// Extra wait for a pallet to stop against the stopper after it has travelled the nominal
+/// distance, s.
+const SETTLE_MARGIN_S: f64 = 0.2;
+/// Dwell after the vacuum is switched off before lifting, s.
+const RELEASE_DWELL_S: f64 = 0.05;
+
+/// A gantry pose in the scenario's units (what the reports carry).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PoseMm {
+    /// X, mm.
+    pub x_mm: f64,
+    /// Y, mm.
+    pub y_mm: f64,
+    /// Z stroke, mm (0 at the top, positive down).
+    pub z_mm: f64,
+    /// R, degrees.
+    pub r_deg: f64,
+}
+
+impl PoseMm {
+    fn target(&self) -> GantryTarget {
+        GantryTarget { x_m: self.x_mm * 1e-3, y_m: self.y_mm * 1e-3, z_m: self.z_mm * 1e-3, r_rad: self.r_deg.to_radians() }
+    }
+
+    fn at_z(&self, z_mm: f64) -> PoseMm {
+        PoseMm { z_mm, ..*self }
+    }
+}
+
+/// The nominal cell the controller is taught: stations, heights and limits from the scenario's
+/// specs (never from the world).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CellConfig {
+    /// The photo position (TCP x/y), mm; photos are taken with R = 0 and Z at the top.
+    pub photo_mm: [f64; 2],
+    /// The taught place point P3: the fixture centre x/y, mm.
+    pub place_mm: [f64; 2],
+    /// The frame's taught angle on the fixture, degrees.
+    pub place_yaw_deg: f64,
+    /// Height of the pallet pocket's floor, mm.
+    pub pocket_floor_mm: f64,
+    /// Height of the fixture's surface, mm.
+    pub fixture_mm: f64,
+    /// Nozzle-tip height with Z at 0, mm.
+    pub z_zero_height_mm: f64,
+    /// Travel of X, Y, Z (mm) and R (degrees).
+    pub travel: [[f64; 2]; 4],
+    /// Offset L of the nozzle square's centre from the TCP, mm.
+    pub tcp_offset_mm: f64,
+    /// Nozzle pitch, mm.
+    pub pitch_mm: f64,
+    /// The cups' rotation range about the taught pick angle, ± degrees.
+    pub adjust_range_deg: f64,
+    /// Which TCP compensation to use.
+    pub compensation: Compensation,
+    /// Online locate settings.
+    pub locate: LocateParams,
+    /// How long after the photo-eye first sees a pallet it has come to rest at the stopper, s:
+    /// the eye looks across the station's centre, half a pallet before the stop.
+    pub pallet_settle_s: f64,
+}
+
+impl CellConfig {
+    /// The taught cell of a scenario.
+    pub fn from_spec(spec: &ScenarioFile) -> CellConfig {
+        let g = &spec.gantry;
+        CellConfig {
+            photo_mm: g.photo_position_mm,
+            place_mm: spec.layout.place_station_mm,
+            place_yaw_deg: 0.0,
+            pocket_floor_mm: spec.layout.belt_height_mm + spec.pallet.size_mm[2] - spec.pallet.pocket_depth_mm,
+            fixture_mm: spec.layout.fixture_height_mm,
+            z_zero_height_mm: g.z_zero_height_mm,
+            travel: [g.travel_x_mm, g.travel_y_mm, g.travel_z_mm, g.travel_r_deg],
+            tcp_offset_mm: spec.suction.tcp_offset_mm,
+            pitch_mm: spec.suction.pitch_mm,
+            adjust_range_deg: spec.suction.adjust_range_deg,
+            compensation: Compensation::default(),
+            locate: LocateParams::default(),
+            pallet_settle_s: spec.pallet.size_mm[0] / 2.0 / spec.conveyor.speed_mm_s.max(1.0) + SETTLE_MARGIN_S,
+        }
+    }
+
+    /// The first axis limit `pose` violates, as a message.
+    fn out_of_travel(&self, pose: &PoseMm) -> Option<String> {
+        let values = [pose.x_mm, pose.y_mm, pose.z_mm, pose.r_deg];
+        ["X", "Y", "Z", "R"].iter().zip(values).zip(self.travel).find_map(|((axis, v), [lo, hi])| {
+            (!(lo..=hi).contains(&v)).then(|| format!("{axis} = {v:.2} outside [{lo}, {hi}]"))
+        })
+    }
+}
+
+/// What the controller knows: its taught cell, its calibrations and the changeover plans.
+#[derive(Debug, Clone)]
+pub struct CellSetup {
+    /// The taught cell.
+    pub config: CellConfig,
+    /// The online camera's nine-point map (eq. 11 / 20), pixel → robot mm.
+    pub map: PixelToRobot,
+    /// The offline pixel size d_p (eq. 8), mm/px.
+    pub d_p_mm_per_px: f64,
+    /// One plan per frame model, in the scenario's order.
+    pub plans: Vec<FramePlan>,
+}
+
+/// Why a cycle did not place its frame, as the controller saw it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum CycleFault {
+    /// The clamp did not report closed.
+    ClampTimeout,
+    /// The locate found no frame.
+    NotLocated {
+        /// The vision's reason.
+        reason: String,
+    },
+    /// The cups would have to turn further than their adjustment range.
+    RotationBeyondRange {
+        /// The cup angle the grasp needs, degrees.
+        required_deg: f64,
+        /// The range, ± degrees.
+        range_deg: f64,
+    },
+    /// A target lies outside the gantry's travel.
+    OutOfTravel {
+        /// Which target and axis.
+        reason: String,
+    },
+    /// The vacuum switches did not all close at the pick.
+    NoSeal {
+        /// The switches when the wait ended.
+        switches: [bool; NOZZLES],
+    },
+    /// A vacuum switch opened while the frame was carried.
+    LostVacuum {
+        /// The phase it was noticed in.
+        phase: String,
+    },
+}
+
+/// The guidance the controller computed from one online frame.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Guidance {
+    /// Mark1: p4 located online, px.
+    pub mark1_px: PointPx,
+    /// θ: the frame's online angle, degrees (image sense).
+    pub theta_deg: f64,
+    /// The locate's score.
+    pub score: f64,
+    /// Mark2 (eqs. 14–15), px.
+    pub mark2_px: PointPx,
+    /// The TCP in the image (eqs. 16–17), px, when the paper's compensation is used.
+    pub tcp_px: Option<PointPx>,
+    /// The grasp point in robot coordinates (eq. 20), mm.
+    pub grip_mm: [f64; 2],
+    /// The frame's centre as measured, robot mm.
+    pub frame_centre_mm: [f64; 2],
+    /// The frame's angle as measured, robot degrees.
+    pub frame_yaw_deg: f64,
+    /// The nozzle square's angle at the pick, θ + γ in robot degrees (reduced by quarter turns).
+    pub cup_angle_deg: f64,
+    /// P1 (at the pick height).
+    pub p1: PoseMm,
+    /// P2: over P3, turned to the place angle, at the top of Z.
+    pub p2: PoseMm,
+    /// P3 (at the place height).
+    pub p3: PoseMm,
+}
+
+/// Wall-clock time the controller spent, s (not part of any record: it varies run to run).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StageWall {
+    /// In the online locate.
+    pub vision_s: f64,
+    /// In the guidance math and state machine.
+    pub planning_s: f64,
+}
+
+/// The cycle's measurements, decisions and timing.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CycleReport {
+    /// The frame model the cycle was set up for.
+    pub model: String,
+    /// What the online frame gave, when it was located.
+    pub guidance: Option<Guidance>,
+    /// The vacuum switches when the pick's seal was checked.
+    pub switches_at_pick: Option<[bool; NOZZLES]>,
+    /// Why the frame was not placed, if it was not.
+    pub fault: Option<CycleFault>,
+    /// Simulated time the photo-eye saw the pallet, s.
+    pub pallet_in_s: Option<f64>,
+    /// Simulated time the clamp closed on the pallet, s.
+    pub clamped_s: Option<f64>,
+    /// Simulated time the pallet was released, s.
+    pub released_s: Option<f64>,
+    /// Wall-clock by stage.
+    #[serde(skip)]
+    pub wall: StageWall,
+}
+
+impl CycleReport {
+    /// Simulated seconds per pick: from the clamp closing on the pallet to its release.
+    pub fn cycle_s(&self) -> Option<f64> {
+        Some(self.released_s? - self.clamped_s?)
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Phase {
+    AwaitPallet,
+    Settle,
+    Clamp,
+    ToPhoto,
+    ToP1(Guidance),
+    Descend(Guidance),
+    Seal(Guidance),
+    Lift(Guidance),
+    ToP2(Guidance),
+    DescendPlace(Guidance),
+    Release(Guidance),
+    LiftAway,
+    Done,
+}
+
+/// One loading cycle for a frame of one model; drive it with [`LoadCycle::step`].
+#[derive(Debug)]
+pub struct LoadCycle<'s> {
+    setup: &'s CellSetup,
+    plan: &'s FramePlan,
+    pick_z_mm: f64,
+    place_z_mm: f64,
+    phase: Phase,
+    since_s: f64,
+    report: CycleReport,
+}
+
+impl<'s> LoadCycle<'s> {
+    /// A cycle waiting for a pallet carrying a frame of model `model` (the changeover's choice).
+    pub fn new(setup: &'s CellSetup, model: usize) -> Result<LoadCycle<'s>, ControlError> {
+        let plan = setup.plans.get(model).ok_or(ControlError::NoPlan { index: model, count: setup.plans.len() })?;
+        let c = &setup.config;
+        let top = |floor: f64| c.z_zero_height_mm - (floor + plan.thickness_mm);
+        Ok(LoadCycle {
+            setup,
+            plan,
+            pick_z_mm: top(c.pocket_floor_mm) + PICK_PRESS_MM,
+            place_z_mm: top(c.fixture_mm + PLACE_GAP_MM),
+            phase: Phase::AwaitPallet,
+            since_s: 0.0,
+            report: CycleReport { model: plan.model.clone(), guidance: None, switches_at_pick: None, fault: None, pallet_in_s: None, clamped_s: None, released_s: None, wall: StageWall::default() },
+        })
+    }
+
+    /// Whether the cycle has ended (placed, or faulted and cleaned up).
+    pub fn is_done(&self) -> bool {
+        self.phase == Phase::Done
+    }
+
+    /// The report so far (complete once [`LoadCycle::is_done`]).
+    pub fn report(&self) -> &CycleReport {
+        &self.report
+    }
+
+    /// Consume the cycle, returning its report.
+    pub fn into_report(self) -> CycleReport {
+        self.report
+    }
+
+    /// React to the cell's current signals: issue the commands the phase calls for and advance.
+    /// Errors are hardware failures (a camera that delivers nothing); cycle faults are recorded
+    /// in the report and end the cycle.
+    pub fn step(&mut self, hw: &mut dyn CellHardware) -> Result<(), ControlError> {
+        let started = Instant::now();
+        let obs = hw.observe();
+        let result = self.advance(hw, &obs);
+        self.report.wall.planning_s += started.elapsed().as_secs_f64();
+        match result {
+            Ok(()) => Ok(()),
+            Err(Step::Fault(fault)) => {
+                self.finish(hw, &obs, Some(fault));
+                Ok(())
+            }
+            Err(Step::Error(e)) => Err(e),
+        }
+    }
+
+    fn enter(&mut self, phase: Phase, obs: &Observation) {
+        self.phase = phase;
+        self.since_s = obs.time_s;
+    }
+
+    fn go(&self, hw: &mut dyn CellHardware, pose: &PoseMm, what: &str) -> Result<(), Step> {
+        if let Some(reason) = self.setup.config.out_of_travel(pose) {
+            return Err(Step::Fault(CycleFault::OutOfTravel { reason: format!("{what}: {reason}") }));
+        }
+        hw.move_gantry(pose.target()).map_err(|e| Step::Fault(CycleFault::OutOfTravel { reason: format!("{what}: {e}") }))
+    }
+
+    fn carrying(&self, obs: &Observation) -> Result<(), Step> {
+        if obs.io.vacuum_ok.iter().all(|&ok| ok) {
+            Ok(())
+        } else {
+            let phase = match self.phase {
+                Phase::Lift(_) => "lift",
+                Phase::ToP2(_) => "move to P2",
+                _ => "descent to P3",
+            };
+            Err(Step::Fault(CycleFault::LostVacuum { phase: phase.to_string() }))
+        }
+    }
+
+    fn advance(&mut self, hw: &mut dyn CellHardware, obs: &Observation) -> Result<(), Step> {
+        let setup = self.setup;
+        let c = &setup.config;
+        let in_position = obs.gantry.in_position;
+        match self.phase {
+            Phase::AwaitPallet => {
+                if obs.io.loading.pallet_present {
+                    self.report.pallet_in_s = Some(obs.time_s);
+                    self.enter(Phase::Settle, obs);
+                }
+            }
+            Phase::Settle if obs.time_s - self.since_s >= c.pallet_settle_s => {
+                hw.set_clamp(Station::Loading, true);
+                self.enter(Phase::Clamp, obs);
+            }
+            Phase::Clamp => {
+                if obs.io.loading.clamped {
+                    self.report.clamped_s = Some(obs.time_s);
+                    let photo = PoseMm { x_mm: c.photo_mm[0], y_mm: c.photo_mm[1], z_mm: 0.0, r_deg: 0.0 };
+                    self.go(hw, &photo, "photo position")?;
+                    self.enter(Phase::ToPhoto, obs);
+                } else if obs.time_s - self.since_s > CLAMP_TIMEOUT_S {
+                    return Err(Step::Fault(CycleFault::ClampTimeout));
+                }
+            }
+            Phase::ToPhoto if in_position => {
+                hw.set_light(true);
+                let image = hw.capture(CameraId::Online).map_err(Step::Error);
+                hw.set_light(false);
+                let guidance = self.locate_and_plan(&image?)?;
+                self.go(hw, &guidance.p1.at_z(0.0), "P1")?;
+                self.enter(Phase::ToP1(guidance), obs);
+            }
+            Phase::ToP1(g) if in_position => {
+                self.go(hw, &g.p1, "P1 (pick height)")?;
+                self.enter(Phase::Descend(g), obs);
+            }
+            Phase::Descend(g) if in_position => {
+                hw.set_vacuum(true);
+                self.enter(Phase::Seal(g), obs);
+            }
+            Phase::Seal(g) => {
+                let switches = obs.io.vacuum_ok;
+                if switches.iter().all(|&ok| ok) {
+                    self.report.switches_at_pick = Some(switches);
+                    self.go(hw, &g.p1.at_z(0.0), "lift at P1")?;
+                    self.enter(Phase::Lift(g), obs);
+                } else if obs.time_s - self.since_s > SEAL_TIMEOUT_S {
+                    self.report.switches_at_pick = Some(switches);
+                    return Err(Step::Fault(CycleFault::NoSeal { switches }));
+                }
+            }
+            Phase::Lift(g) => {
+                self.carrying(obs)?;
+                if in_position {
+                    self.go(hw, &g.p2, "P2")?;
+                    self.enter(Phase::ToP2(g), obs);
+                }
+            }
+            Phase::ToP2(g) => {
+                self.carrying(obs)?;
+                if in_position {
+                    self.go(hw, &g.p3, "P3")?;
+                    self.enter(Phase::DescendPlace(g), obs);
+                }
+            }
+            Phase::DescendPlace(g) => {
+                self.carrying(obs)?;
+                if in_position {
+                    hw.set_vacuum(false);
+                    self.enter(Phase::Release(g), obs);
+                }
+            }
+            Phase::Release(g) if obs.time_s - self.since_s >= RELEASE_DWELL_S => {
+                self.go(hw, &g.p3.at_z(0.0), "lift at P3")?;
+                self.enter(Phase::LiftAway, obs);
+            }
+            Phase::LiftAway if in_position => self.finish(hw, obs, None),
+            _ => {}
+        }
+        Ok(())
+    }
+
+    /// End the cycle: vacuum off, pallet released, fault recorded.
+    fn finish(&mut self, hw: &mut dyn CellHardware, obs: &Observation, fault: Option<CycleFault>) {
+        if fault.is_some() {
+            hw.set_vacuum(false);
+        }
+        hw.set_clamp(Station::Loading, false);
+        self.report.fault = fault;
+        self.report.released_s = Some(obs.time_s);
+        self.phase = Phase::Done;
+    }
+
+    /// Locate the frame in the online image and compute the path P1 → P2 → P3.
+    fn locate_and_plan(&mut self, image: &image::GrayImage) -> Result<Guidance, Step> {
+        let started = Instant::now();
+        let located = vision::locate(image, &self.plan.template, &self.setup.config.locate);
+        self.report.wall.vision_s += started.elapsed().as_secs_f64();
+        let located = located.map_err(|e| Step::Fault(CycleFault::NotLocated { reason: e.to_string() }))?;
+        let guidance = guide(self.setup, self.plan, located.mark_px, located.theta_deg, located.score, self.pick_z_mm, self.place_z_mm);
+        self.report.guidance = Some(guidance);
+        let range = self.setup.config.adjust_range_deg;
+        if guidance.cup_angle_deg.abs() > range {
+            return Err(Step::Fault(CycleFault::RotationBeyondRange { required_deg: guidance.cup_angle_deg, range_deg: range }));
+        }
+        Ok(guidance)
+    }
+}
+
+/// The guidance for a frame located at `mark1_px` with angle `theta_deg` (eqs. 14–18).
+pub fn guide(setup: &CellSetup, plan: &FramePlan, mark1_px: PointPx, theta_deg: f64, score: f64, pick_z_mm: f64, place_z_mm: f64) -> Guidance {
+    let c = &setup.config;
+    let map = &setup.map;
+    let [d_x, d_y] = map.mm_per_px().map(f64::abs);
+    let m2 = mark2(mark1_px, theta_deg, &plan.grip, d_x, d_y);
+    let grip_mm = map.apply(m2[0], m2[1]);
+    let centre_px = mark2(mark1_px, theta_deg, &plan.centre, d_x, d_y);
+    let frame_centre_mm = map.apply(centre_px[0], centre_px[1]);
+    let frame_yaw_deg = robot_angle_deg(map, theta_deg);
+    // The nozzle square at θ + γ; any quarter turn of it grips the same.
+    let cup_angle_deg = quarter_turn_residue(robot_angle_deg(map, theta_deg + plan.gamma_deg));
+    let (tcp1, tcp_px) = match c.compensation {
+        Compensation::Vector => (tcp_vector(grip_mm, cup_angle_deg, c.tcp_offset_mm), None),
+        Compensation::Paper => {
+            let t = tcp_paper(m2, theta_deg, plan.gamma_deg, c.tcp_offset_mm, d_x, d_y);
+            (map.apply(t[0], t[1]), Some(t))
+        }
+    };
+    // Turn the held frame from its measured angle to the taught one.
+    let r3 = wrap_deg(cup_angle_deg + c.place_yaw_deg - frame_yaw_deg);
+    let grip_at_place = frame_point(c.place_mm, c.place_yaw_deg, plan.grip_local_mm);
+    let tcp3 = tcp_vector(grip_at_place, r3, c.tcp_offset_mm);
+    let p1 = PoseMm { x_mm: tcp1[0], y_mm: tcp1[1], z_mm: pick_z_mm, r_deg: cup_angle_deg };
+    let p3 = PoseMm { x_mm: tcp3[0], y_mm: tcp3[1], z_mm: place_z_mm, r_deg: r3 };
+    Guidance { mark1_px, theta_deg, score, mark2_px: m2, tcp_px, grip_mm, frame_centre_mm, frame_yaw_deg, cup_angle_deg, p1, p2: p3.at_z(0.0), p3 }
+}
+
+/// How a phase ended early.
+enum Step {
+    Fault(CycleFault),
+    Error(ControlError),
+}
