@@ -8,7 +8,7 @@ use celltwin::trial::{OutcomeClass, Twin, imaging::project_outline};
 #[test]
 fn debug_angle() {
     let s = Scenario::default_embedded().unwrap();
-    let twin = Twin::new(&s).unwrap();
+    let twin = Twin::new(&s, Default::default()).unwrap();
     for i in 0..3 {
         let run = twin.run_trial(i).unwrap();
         let c = run.capture.as_ref().unwrap();
@@ -20,27 +20,11 @@ fn debug_angle() {
         let (a, b) = if best.1[0] < best.2[0] { (best.1, best.2) } else { (best.2, best.1) };
         let true_theta = (b[1] - a[1]).atan2(b[0] - a[0]).to_degrees();
         eprintln!("trial {i}: located θ {:.4}, true bottom-side angle {:.4}, mark1 {:?}, outcome {:?}", g.theta_deg, true_theta, g.mark1_px, run.record.outcome.class);
-        let mut pts = Vec::new();
-        for u in (40..460).step_by(20) {
-            let col: Vec<f64> = (300..500).map(|v| c.image.get_pixel(u, v).0[0] as f64).collect();
-            // the last crossing of 150 going down
-            let mut found = None;
-            for k in 5..col.len() - 5 {
-                let a: f64 = col[k - 5..k].iter().sum::<f64>() / 5.0;
-                let b: f64 = col[k..k + 5].iter().sum::<f64>() / 5.0;
-                if a > 170.0 && b < 130.0 { found = Some(k); break; }
-            }
-            if let Some(k) = found {
-                // area sum: covered fraction over window
-                let (hi, lo) = (col[k - 8], col[k + 8]);
-                let frac: f64 = (k - 8..k + 8).map(|j| ((col[j] - lo) / (hi - lo)).clamp(0.0, 1.0)).sum();
-                pts.push((u as f64, 300.0 + (k - 8) as f64 + frac - 0.5));
-            }
-        }
-        let n = pts.len() as f64;
-        let (mu, mv) = (pts.iter().map(|p| p.0).sum::<f64>() / n, pts.iter().map(|p| p.1).sum::<f64>() / n);
-        let slope = pts.iter().map(|p| (p.0 - mu) * (p.1 - mv)).sum::<f64>() / pts.iter().map(|p| (p.0 - mu).powi(2)).sum::<f64>();
-        eprintln!("   column-scan bottom edge angle {:.4} over {} columns", slope.atan().to_degrees(), pts.len());
+        let an = celltwin::vision::analyze(&c.image, &Default::default()).unwrap();
+        let [p1, _, _, p4] = an.outline.corners_px;
+        eprintln!("   analyze on the online image: angle {:.4}, p1->p4 {:.4}, p4 {:?}", an.outline.angle_deg, (p4[1]-p1[1]).atan2(p4[0]-p1[0]).to_degrees(), p4);
+        let corner = c.camera.project(&(c.frame_pose * nalgebra::Point3::new(0.14530 / 2.0, -0.0708 / 2.0, 0.0015))).unwrap();
+        eprintln!("   true p4 {corner:?}");
         let off = &twin.setup.plans[0].offline.outline;
         eprintln!("   offline outline angle {:.4} corners {:?}", off.angle_deg, off.corners_px);
         let _ = OutcomeClass::Success;

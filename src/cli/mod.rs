@@ -59,7 +59,7 @@ fn default_run() -> anyhow::Result<i32> {
     let scenario = celltwin::scenario::Scenario::default_embedded()?;
     println!("default scenario `{}`: {} cell, {} trials of {}", scenario.spec.name, format!("{:?}", scenario.spec.cell).to_lowercase(), scenario.spec.trials, scenario.spec.frames.join(", "));
     let out = std::path::Path::new("out");
-    let summary = run::run_scenario(&scenario, out, true)?;
+    let summary = run::run_scenario(&scenario, Default::default(), out, true)?;
     run::print_table(&summary, out);
     Ok(if summary.acceptance.met { 0 } else { 1 })
 }

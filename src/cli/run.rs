@@ -11,7 +11,8 @@ use std::time::Instant;
 use anyhow::Context;
 use celltwin::metrics::{Stats, Summary, summarise};
 use celltwin::scenario::Scenario;
-use celltwin::trial::{OutcomeClass, Twin, overlay};
+use celltwin::control::{Compensation, LocateMethod};
+use celltwin::trial::{OutcomeClass, PipelineOptions, Twin, overlay};
 
 /// Successful trials drawn for comparison with the failures.
 const SUCCESS_RENDERS: usize = 3;
@@ -33,6 +34,47 @@ pub struct RunArgs {
     /// Print the summary as JSON on stdout.
     #[arg(long)]
     pub json: bool,
+    /// How the online frame is located: `template` (seed 000's edge template) or `outline`
+    /// (the whole outline, as the offline stage measures it).
+    #[arg(long, value_enum, default_value = "template")]
+    pub locate: LocateArg,
+    /// TCP compensation: `vector` (rigid body) or `paper` (eqs. 16-17 with the sign rule).
+    #[arg(long, value_enum, default_value = "vector")]
+    pub compensation: CompensationArg,
+}
+
+/// `--locate` values.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum LocateArg {
+    /// Edge template matching at p4.
+    Template,
+    /// The whole outline.
+    Outline,
+}
+
+/// `--compensation` values.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum CompensationArg {
+    /// Rigid-body vector form.
+    Vector,
+    /// Eqs. 16-17 with the paper's sign rule.
+    Paper,
+}
+
+impl RunArgs {
+    /// The pipeline options the flags select.
+    pub fn options(&self) -> PipelineOptions {
+        PipelineOptions {
+            locate: match self.locate {
+                LocateArg::Template => LocateMethod::Template,
+                LocateArg::Outline => LocateMethod::Outline,
+            },
+            compensation: match self.compensation {
+                CompensationArg::Vector => Compensation::Vector,
+                CompensationArg::Paper => Compensation::Paper,
+            },
+        }
+    }
 }
 
 /// Run the trials and report; the exit code says whether the acceptance was met.
@@ -48,7 +90,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<i32> {
     if let Some(seed) = args.seed {
         scenario.spec.seed = seed;
     }
-    let summary = run_scenario(&scenario, &args.out, !args.json)?;
+    let summary = run_scenario(&scenario, args.options(), &args.out, !args.json)?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&summary)?);
     } else {
@@ -58,11 +100,11 @@ pub fn run(args: &RunArgs) -> anyhow::Result<i32> {
 }
 
 /// Run every trial of `scenario`, writing the outputs under `out`.
-pub fn run_scenario(scenario: &Scenario, out: &Path, progress: bool) -> anyhow::Result<Summary> {
+pub fn run_scenario(scenario: &Scenario, options: PipelineOptions, out: &Path, progress: bool) -> anyhow::Result<Summary> {
     let started = Instant::now();
     let renders = out.join("renders");
     fs::create_dir_all(&renders).with_context(|| format!("cannot create {}", renders.display()))?;
-    let twin = Twin::new(scenario)?;
+    let twin = Twin::new(scenario, options)?;
     let setup_wall_s = started.elapsed().as_secs_f64();
     fs::write(out.join("setup.json"), serde_json::to_string_pretty(&twin.setup_report())?).with_context(|| format!("cannot write {}", out.join("setup.json").display()))?;
     let jsonl_path = out.join("trials.jsonl");

@@ -42,14 +42,16 @@ pub struct FramePlan {
     pub thickness_mm: f64,
 }
 
-/// Eq. 8 over several offline photos (Table 8): each photo's measured outline perimeter against
-/// the drawing's perimeter `perimeter_mm`.
-pub fn pixel_calibration(images: &[GrayImage], perimeter_mm: f64) -> Result<PixelScale, ControlError> {
+/// Eq. 8 over several offline photos (Table 8): the paper's `C_pixel = 2(a + b)` of each photo's
+/// fitted rectangle against `2(L + W)` of the drawing's bounding rectangle, `rect_perimeter_mm`
+/// (like for like: the sub-pixel contour's length grows with sensor noise, and the rounded
+/// perimeter against the rectangle's would bias d_p by the corners).
+pub fn pixel_calibration(images: &[GrayImage], rect_perimeter_mm: f64) -> Result<PixelScale, ControlError> {
     let measured = images
         .iter()
-        .map(|img| analyze(img, &OfflineParams::default()).map(|r| r.outline.perimeter_px))
+        .map(|img| analyze(img, &OfflineParams::default()).map(|r| 2.0 * (r.outline.length_px + r.outline.width_px)))
         .collect::<Result<Vec<_>, _>>()?;
-    Ok(pixel_scale(&measured, &vec![perimeter_mm; measured.len()])?)
+    Ok(pixel_scale(&measured, &vec![rect_perimeter_mm; measured.len()])?)
 }
 
 fn p2(p: PointPx) -> P2 {

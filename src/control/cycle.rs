@@ -16,7 +16,7 @@ use super::guidance::{Compensation, frame_point, mark2, quarter_turn_residue, ro
 use super::{CellHardware, ControlError, FramePlan};
 use crate::calib::PixelToRobot;
 use crate::scenario::ScenarioFile;
-use crate::vision::{self, LocateParams, PointPx};
+use crate::vision::{self, LocateParams, OfflineParams, PointPx};
 use crate::world::{CameraId, GantryTarget, NOZZLES, Observation, Station};
 
 /// How far the cups are pressed onto the frame's top face at the pick, mm (within the bellows'
@@ -30,7 +30,7 @@ const CLAMP_TIMEOUT_S: f64 = 1.0;
 const SEAL_TIMEOUT_S: f64 = 0.3;
 /// Extra wait for a pallet to stop against the stopper after it has travelled the nominal
 /// distance, s.
-const SETTLE_MARGIN_S: f64 = 0.2;
+const SETTLE_MARGIN_S: f64 = 0.5;
 /// Dwell after the vacuum is switched off before lifting, s.
 const RELEASE_DWELL_S: f64 = 0.05;
 
@@ -55,6 +55,19 @@ impl PoseMm {
     fn at_z(&self, z_mm: f64) -> PoseMm {
         PoseMm { z_mm, ..*self }
     }
+}
+
+/// How the online frame is located.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LocateMethod {
+    /// Seed 000 §4.3: the edge template of the corner at p4, matched by the Hausdorff distance
+    /// ([`vision::locate`]).
+    #[default]
+    Template,
+    /// The whole outline measured as the offline stage measures it ([`vision::analyze`]): p4 and
+    /// the p1 → p4 angle of the fitted rectangle. Needs the whole frame in view.
+    Outline,
 }
 
 /// The nominal cell the controller is taught: stations, heights and limits from the scenario's
@@ -83,10 +96,12 @@ pub struct CellConfig {
     pub adjust_range_deg: f64,
     /// Which TCP compensation to use.
     pub compensation: Compensation,
-    /// Online locate settings.
+    /// How the online frame is located.
+    pub locate_method: LocateMethod,
+    /// Online template locate settings.
     pub locate: LocateParams,
-    /// How long after the photo-eye first sees a pallet it has come to rest at the stopper, s:
-    /// the eye looks across the station's centre, half a pallet before the stop.
+    /// How long after the photo-eye first sees an arriving pallet it has come to rest at the
+    /// stopper, s: the eye looks across the station's centre, half a pallet before the stop.
     pub pallet_settle_s: f64,
 }
 
@@ -106,6 +121,7 @@ impl CellConfig {
             pitch_mm: spec.suction.pitch_mm,
             adjust_range_deg: spec.suction.adjust_range_deg,
             compensation: Compensation::default(),
+            locate_method: LocateMethod::default(),
             locate: LocateParams::default(),
             pallet_settle_s: spec.pallet.size_mm[0] / 2.0 / spec.conveyor.speed_mm_s.max(1.0) + SETTLE_MARGIN_S,
         }
@@ -175,8 +191,8 @@ pub struct Guidance {
     pub mark1_px: PointPx,
     /// θ: the frame's online angle, degrees (image sense).
     pub theta_deg: f64,
-    /// The locate's score.
-    pub score: f64,
+    /// The template locate's score (none for the outline locate).
+    pub score: Option<f64>,
     /// Mark2 (eqs. 14–15), px.
     pub mark2_px: PointPx,
     /// The TCP in the image (eqs. 16–17), px, when the paper's compensation is used.
@@ -238,7 +254,7 @@ impl CycleReport {
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Phase {
     AwaitPallet,
-    Settle,
+    Settle(f64),
     Clamp,
     ToPhoto,
     ToP1(Guidance),
@@ -261,6 +277,8 @@ pub struct LoadCycle<'s> {
     place_z_mm: f64,
     phase: Phase,
     since_s: f64,
+    /// No signal has been read yet.
+    first_look: bool,
     report: CycleReport,
 }
 
@@ -277,6 +295,7 @@ impl<'s> LoadCycle<'s> {
             place_z_mm: top(c.fixture_mm + PLACE_GAP_MM),
             phase: Phase::AwaitPallet,
             since_s: 0.0,
+            first_look: true,
             report: CycleReport { model: plan.model.clone(), guidance: None, switches_at_pick: None, fault: None, pallet_in_s: None, clamped_s: None, released_s: None, wall: StageWall::default() },
         })
     }
@@ -347,10 +366,14 @@ impl<'s> LoadCycle<'s> {
             Phase::AwaitPallet => {
                 if obs.io.loading.pallet_present {
                     self.report.pallet_in_s = Some(obs.time_s);
-                    self.enter(Phase::Settle, obs);
+                    // A pallet already there when the cycle starts rests against the stopper;
+                    // one that just arrived still has half a pallet to travel.
+                    let wait = if self.first_look { SETTLE_MARGIN_S } else { c.pallet_settle_s };
+                    self.enter(Phase::Settle(wait), obs);
                 }
+                self.first_look = false;
             }
-            Phase::Settle if obs.time_s - self.since_s >= c.pallet_settle_s => {
+            Phase::Settle(wait) if obs.time_s - self.since_s >= wait => {
                 hw.set_clamp(Station::Loading, true);
                 self.enter(Phase::Clamp, obs);
             }
@@ -436,10 +459,16 @@ impl<'s> LoadCycle<'s> {
     /// Locate the frame in the online image and compute the path P1 → P2 → P3.
     fn locate_and_plan(&mut self, image: &image::GrayImage) -> Result<Guidance, Step> {
         let started = Instant::now();
-        let located = vision::locate(image, &self.plan.template, &self.setup.config.locate);
+        let located = match self.setup.config.locate_method {
+            LocateMethod::Template => vision::locate(image, &self.plan.template, &self.setup.config.locate).map(|l| (l.mark_px, l.theta_deg, Some(l.score))),
+            LocateMethod::Outline => vision::analyze(image, &OfflineParams::default()).map(|r| {
+                let [p1, _, _, p4] = r.outline.corners_px;
+                (p4, (p4[1] - p1[1]).atan2(p4[0] - p1[0]).to_degrees(), None)
+            }),
+        };
         self.report.wall.vision_s += started.elapsed().as_secs_f64();
-        let located = located.map_err(|e| Step::Fault(CycleFault::NotLocated { reason: e.to_string() }))?;
-        let guidance = guide(self.setup, self.plan, located.mark_px, located.theta_deg, located.score, self.pick_z_mm, self.place_z_mm);
+        let (mark1_px, theta_deg, score) = located.map_err(|e| Step::Fault(CycleFault::NotLocated { reason: e.to_string() }))?;
+        let guidance = guide(self.setup, self.plan, mark1_px, theta_deg, score, self.pick_z_mm, self.place_z_mm);
         self.report.guidance = Some(guidance);
         let range = self.setup.config.adjust_range_deg;
         if guidance.cup_angle_deg.abs() > range {
@@ -450,7 +479,7 @@ impl<'s> LoadCycle<'s> {
 }
 
 /// The guidance for a frame located at `mark1_px` with angle `theta_deg` (eqs. 14–18).
-pub fn guide(setup: &CellSetup, plan: &FramePlan, mark1_px: PointPx, theta_deg: f64, score: f64, pick_z_mm: f64, place_z_mm: f64) -> Guidance {
+pub fn guide(setup: &CellSetup, plan: &FramePlan, mark1_px: PointPx, theta_deg: f64, score: Option<f64>, pick_z_mm: f64, place_z_mm: f64) -> Guidance {
     let c = &setup.config;
     let map = &setup.map;
     let [d_x, d_y] = map.mm_per_px().map(f64::abs);

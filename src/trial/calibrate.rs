@@ -35,10 +35,11 @@ pub fn offline_pose(rng: &mut ChaCha8Rng) -> (f64, f64, f64) {
 }
 
 /// Table 8: ten offline photos of frame model `model`, measured by the pipeline against the
-/// drawing's perimeter.
+/// drawing's bounding rectangle.
 pub fn pixel_calibration(scenario: &Scenario, imaging: &Imaging, model: usize, rng: &mut ChaCha8Rng) -> Result<PixelScale, TrialError> {
     let photos = (0..PIXEL_CALIBRATION_PHOTOS).map(|_| imaging.offline_photo(scenario, model, offline_pose(rng), rng)).collect::<Result<Vec<_>, _>>()?;
-    Ok(control::pixel_calibration(&photos, scenario.frames[model].perimeter_m() * 1e3)?)
+    let (lo, hi) = scenario.frames[model].outline.bounding_box();
+    Ok(control::pixel_calibration(&photos, 2e3 * ((hi.x - lo.x) + (hi.y - lo.y)))?)
 }
 
 /// One station of the nine-point calibration, with the truth beside what was recorded.

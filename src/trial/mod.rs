@@ -21,7 +21,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::calib::{NinePointFit, PixelScale};
-use crate::control::{self, Camera, CellSetup, ControlError, CycleFault, CycleReport, FramePlan, FramePlanSummary, LoadCycle};
+use crate::control::{self, Camera, CellSetup, Compensation, ControlError, CycleFault, CycleReport, FramePlan, FramePlanSummary, LoadCycle, LocateMethod};
 use crate::grasp::SearchMode;
 use crate::render::{Camera as RenderCamera, RingLight};
 use crate::scenario::Scenario;
@@ -29,8 +29,6 @@ use crate::world::{CameraId, CellIo, GantryTarget, Observation, Station, World, 
 use calibrate::{NinePointRun, offline_pose};
 use imaging::{Imaging, tool_camera};
 
-/// How far upstream of the loading station's photo-eye a trial's pallet starts, m.
-const PALLET_LEAD_M: f64 = 0.005;
 /// A cycle that has not ended after this much simulated time is stuck, s.
 const CYCLE_LIMIT_S: f64 = 30.0;
 /// Stream offsets that keep the twin's other random streams apart from the worlds' (a world's
@@ -83,10 +81,19 @@ pub struct Twin {
     pub setup: CellSetup,
 }
 
+/// The pipeline's choices a run can make beyond the scenario (for comparisons).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct PipelineOptions {
+    /// How the online frame is located.
+    pub locate: LocateMethod,
+    /// Which TCP compensation.
+    pub compensation: Compensation,
+}
+
 impl Twin {
     /// Start the renderer, calibrate the cell, and make the changeover plan of every frame model
     /// from an offline photo of it.
-    pub fn new(scenario: &Scenario) -> Result<Twin, TrialError> {
+    pub fn new(scenario: &Scenario, options: PipelineOptions) -> Result<Twin, TrialError> {
         let imaging = Imaging::new(scenario)?;
         let mut rng = stream(scenario.spec.seed, SETUP_STREAM);
         let pixel = calibrate::pixel_calibration(scenario, &imaging, 0, &mut rng)?;
@@ -102,7 +109,8 @@ impl Twin {
                 Ok(control::plan_frame(&model.name, model.thickness_m * 1e3, &photo, d_p, (d_x + d_y) / 2.0, &scenario.spec.suction, SearchMode::MaxClearance)?)
             })
             .collect::<Result<Vec<FramePlan>, TrialError>>()?;
-        let setup = CellSetup { config: control::CellConfig::from_spec(&scenario.spec), map: nine_point.fit.map, d_p_mm_per_px: d_p, plans };
+        let config = control::CellConfig { locate_method: options.locate, compensation: options.compensation, ..control::CellConfig::from_spec(&scenario.spec) };
+        let setup = CellSetup { config, map: nine_point.fit.map, d_p_mm_per_px: d_p, plans };
         Ok(Twin { scenario: scenario.clone(), imaging, calibrations: Calibrations { pixel, nine_point }, setup })
     }
 
@@ -121,10 +129,12 @@ impl Twin {
         let started = Instant::now();
         let model = self.model_of(index);
         let mut world = World::for_trial(&self.scenario, index)?;
-        world.add_pallet(-(self.scenario.spec.pallet.size_mm[0] * 0.5e-3 + PALLET_LEAD_M), Some(model))?;
+        // The cell resets with the trial's pallet at the loading station against the stopper.
+        world.add_pallet(0.0, Some(model))?;
         let observation = world.port().observe();
         let mut cell = TrialCell {
             observation,
+            frame_at_pick: None,
             world: &mut world,
             twin: self,
             thickness_m: self.scenario.frames[model].thickness_m,
@@ -146,7 +156,7 @@ impl Twin {
             cell.step_world();
             physics_s += t.elapsed().as_secs_f64();
         }
-        let (capture, render_s) = (cell.capture.take(), cell.render_s);
+        let (capture, render_s, frame_at_pick) = (cell.capture.take(), cell.render_s, cell.frame_at_pick);
         let report = cycle.into_report();
         let truth = world.truth();
         let frame = truth.frames.first().ok_or_else(|| TrialError::Stuck { what: "the trial's frame is missing".into() })?;
@@ -160,7 +170,7 @@ impl Twin {
                 let t = pose_mm(&c.frame_pose);
                 VisionError { x_mm: g.frame_centre_mm[0] - t.x_mm, y_mm: g.frame_centre_mm[1] - t.y_mm, angle_deg: control::guidance::wrap_deg(g.frame_yaw_deg - t.yaw_deg) }
             }),
-            truth: TrialTruth { frame_at_capture: capture.as_ref().map(|c| pose_mm(&c.frame_pose)), placed, drops: truth.seal.drops },
+            truth: TrialTruth { frame_at_capture: capture.as_ref().map(|c| pose_mm(&c.frame_pose)), frame_at_pick, placed, drops: truth.seal.drops },
             pipeline: report,
         };
         let wall = StageTimes {
@@ -202,6 +212,8 @@ pub struct TrialCell<'a> {
     render_s: f64,
     /// The world's signals as of the last command or step (the port needs `&mut` to read them).
     observation: Observation,
+    /// The frame's true pose when the vacuum was first switched on.
+    frame_at_pick: Option<PlanarPose>,
 }
 
 impl TrialCell<'_> {
@@ -229,6 +241,9 @@ impl CellIo for TrialCell<'_> {
         result
     }
     fn set_vacuum(&mut self, on: bool) {
+        if on && self.frame_at_pick.is_none() {
+            self.frame_at_pick = self.world.truth().frames.first().map(|f| pose_mm(&f.pose));
+        }
         self.world.port().set_vacuum(on);
         self.refresh();
     }
@@ -352,6 +367,8 @@ pub struct VisionError {
 pub struct TrialTruth {
     /// The frame's true pose when the online frame was exposed.
     pub frame_at_capture: Option<PlanarPose>,
+    /// The frame's true pose when the vacuum was switched on at the pick.
+    pub frame_at_pick: Option<PlanarPose>,
     /// The frame's true pose relative to the fixture, if it lies on it.
     pub placed: Option<PlanarPose>,
     /// Grips lost in flight.
