@@ -173,12 +173,11 @@ fn rounded_box(hx: f64, hy: f64, r: f64, max_sagitta: f64) -> Vec<P2> {
             pts.push(P2::new(cx + r * a.cos(), cy + r * a.sin()));
         }
     }
-    if hy == 0.0 || hx == 0.0 {
-        if let (Some(first), Some(last)) = (pts.first(), pts.last()) {
-            if (first - last).norm() < 1e-15 {
-                pts.pop();
-            }
-        }
+    if (hy == 0.0 || hx == 0.0)
+        && let (Some(first), Some(last)) = (pts.first(), pts.last())
+        && (first - last).norm() < 1e-15
+    {
+        pts.pop();
     }
     pts
 }
