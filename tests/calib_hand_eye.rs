@@ -133,6 +133,17 @@ fn hand_eye_meets_0_05_deg_and_0_2_mm_at_realistic_noise() {
 }
 
 #[test]
+fn hand_eye_names_the_station_with_bad_detections() {
+    let noise = Noise { corner_px: 0.1, robot_mm: 0.02, robot_deg: 0.01 };
+    let mut st = stations(6, &noise, 9);
+    st[4].target_px.truncate(20);
+    let err = calibrate_hand_eye(&INTRINSICS, &board(), &st, &HandEyeNoise::default()).unwrap_err();
+    assert!(matches!(err, CalibError::AtStation { station: 4, .. }), "{err}");
+    let bad_noise = HandEyeNoise { corner_px: 0.0, ..HandEyeNoise::default() };
+    assert!(matches!(calibrate_hand_eye(&INTRINSICS, &board(), &stations(6, &noise, 9), &bad_noise), Err(CalibError::BadValue { .. })));
+}
+
+#[test]
 fn hand_eye_rejects_rotations_about_one_axis() {
     let x = true_camera_in_flange();
     let flange: Vec<Isometry3<f64>> = (0..5).map(|i| Isometry3::new(Vector3::new(0.4, 0.0, 0.4), Vector3::z() * (0.2 * i as f64))).collect();

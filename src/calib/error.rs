@@ -71,6 +71,14 @@ pub enum CalibError {
         /// Its depth along the optical axis.
         depth_m: f64,
     },
+    /// A problem with one hand-eye station's data.
+    #[error("hand-eye station {station}: {problem}")]
+    AtStation {
+        /// Station index (0-based).
+        station: usize,
+        /// What is wrong with it.
+        problem: Box<CalibError>,
+    },
     /// A file could not be read. (The cause is part of the message, not a `source()`, so that an
     /// error chain does not print it twice.)
     #[error("{}: cannot read: {error}", .path.display())]

@@ -30,7 +30,8 @@ const MIN_AXIS_SPREAD: f64 = 1e-2;
 pub struct HandEyeStation {
     /// The flange (tool0) frame in the robot base frame, from the encoders, metres.
     pub flange_in_base: Isometry3<f64>,
-    /// Detected target points, pixels, in the order of the target's point list.
+    /// Detected target points, pixels, one for every point of the target's list and in its order
+    /// (a station that saw only part of the target is left out).
     pub target_px: Vec<Point2<f64>>,
 }
 
@@ -130,7 +131,11 @@ pub fn calibrate_hand_eye(intrinsics: &PinholeIntrinsics, target_m: &[Point2<f64
     }
     check_values("hand-eye noise (corner px, robot mm, robot deg)", &[noise.corner_px, noise.robot_mm, noise.robot_deg], true)?;
     let flange: Vec<Isometry3<f64>> = stations.iter().map(|s| s.flange_in_base).collect();
-    let views = stations.iter().map(|s| estimate_target_pose(intrinsics, target_m, &s.target_px).map(|p| p.target_in_camera)).collect::<Result<Vec<_>, _>>()?;
+    let views = stations
+        .iter()
+        .enumerate()
+        .map(|(station, s)| estimate_target_pose(intrinsics, target_m, &s.target_px).map(|p| p.target_in_camera).map_err(|e| CalibError::AtStation { station, problem: Box::new(e) }))
+        .collect::<Result<Vec<_>, _>>()?;
     let x0 = park_martin(&flange, &views)?;
     let y0 = mean_pose(flange.iter().zip(&views).map(|(e, c)| e * x0 * c));
 
@@ -174,8 +179,11 @@ pub fn calibrate_hand_eye(intrinsics: &PinholeIntrinsics, target_m: &[Point2<f64
     })
 }
 
+/// A relative robot motion `A` and the matching camera motion `B`.
+type Motion = (Isometry3<f64>, Isometry3<f64>);
+
 /// Relative motions `(A, B)` for every pair of stations `j < k`.
-fn relative_motions(flange_in_base: &[Isometry3<f64>], target_in_camera: &[Isometry3<f64>]) -> Result<Vec<(Isometry3<f64>, Isometry3<f64>)>, CalibError> {
+fn relative_motions(flange_in_base: &[Isometry3<f64>], target_in_camera: &[Isometry3<f64>]) -> Result<Vec<Motion>, CalibError> {
     if flange_in_base.len() != target_in_camera.len() {
         return Err(CalibError::LengthMismatch { what: "hand-eye: robot poses against target poses", left: flange_in_base.len(), right: target_in_camera.len() });
     }

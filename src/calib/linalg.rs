@@ -14,7 +14,7 @@ pub(crate) fn least_squares(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Option<(DMatr
     let qr = a.clone().qr();
     let (q, r) = (qr.q(), qr.r());
     let scale = r.diagonal().amax();
-    if !(scale > 0.0) || r.diagonal().iter().any(|d| d.abs() <= 1e-12 * scale) {
+    if scale.is_nan() || scale <= 0.0 || r.diagonal().iter().any(|d| d.abs() <= 1e-12 * scale) {
         return None;
     }
     let x = r.solve_upper_triangular(&q.tr_mul(b))?;
