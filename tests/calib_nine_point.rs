@@ -55,8 +55,10 @@ fn table9_default_rule_drops_nothing() {
     assert!(fit.dropped.is_empty(), "{:?}", fit.dropped);
 }
 
-/// A synthetic camera: 0.245 mm/px, rotated 0.7°, v axis opposite to robot Y.
-fn synthetic(n: usize, noise_px: f64, seed: u64) -> (Vec<PointPair>, impl Fn(f64, f64) -> [f64; 2]) {
+/// A synthetic camera: 0.245 mm/px, rotated 0.7°, v axis opposite to robot Y; `k × k` pairs on a
+/// grid spanning most of a 720 × 540 image (as a nine-point procedure places them), with Gaussian
+/// pixel noise.
+fn synthetic(k: usize, noise_px: f64, seed: u64) -> (Vec<PointPair>, impl Fn(f64, f64) -> [f64; 2]) {
     let truth = |u: f64, v: f64| {
         let (s, c) = 0.7f64.to_radians().sin_cos();
         let (a, b) = (0.245 * u, -0.245 * v);
@@ -64,9 +66,10 @@ fn synthetic(n: usize, noise_px: f64, seed: u64) -> (Vec<PointPair>, impl Fn(f64
     };
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let noise = Normal::new(0.0, noise_px).unwrap();
-    let pairs = (0..n)
+    let step = |i: usize, lo: f64, hi: f64| lo + (hi - lo) * i as f64 / (k - 1) as f64;
+    let pairs = (0..k * k)
         .map(|i| {
-            let (u, v) = (40.0 + 640.0 * ((i * 7) % n) as f64 / n as f64, 30.0 + 480.0 * ((i * 3) % n) as f64 / n as f64);
+            let (u, v) = (step(i % k, 60.0, 660.0), step(i / k, 45.0, 495.0));
             let [x, y] = truth(u, v);
             PointPair { u_px: u + noise.sample(&mut rng), v_px: v + noise.sample(&mut rng), x_mm: x, y_mm: y }
         })
@@ -75,24 +78,30 @@ fn synthetic(n: usize, noise_px: f64, seed: u64) -> (Vec<PointPair>, impl Fn(f64
 }
 
 #[test]
-fn noisy_fit_is_within_0_05_mm_of_truth_across_the_field() {
-    let (pairs, truth) = synthetic(16, 0.1, 7);
-    let fit = fit_nine_point(&pairs, &OutlierRule::default()).unwrap();
-    let mut worst = 0.0f64;
-    for u in (0..=720).step_by(40) {
-        for v in (0..=540).step_by(30) {
-            let (p, t) = (fit.map.apply(u as f64, v as f64), truth(u as f64, v as f64));
-            worst = worst.max((p[0] - t[0]).hypot(p[1] - t[1]));
+fn noisy_fit_is_within_0_05_mm_of_truth_across_the_field_at_the_papers_noise() {
+    // The paper's noise: Table 9's fit leaves 0.0149 mm RMS over 9 pairs and 3 parameters per
+    // coordinate, i.e. σ = 0.0149·√(9/6)/√2 = 0.013 mm = 0.053 px per coordinate. Nine pairs at that
+    // noise (two draws), and sixteen at twice it. (Nine pairs at 0.1 px reach 0.055 mm in a corner.)
+    for (k, noise_px, seed) in [(3, 0.053, 5), (3, 0.053, 6), (4, 0.1, 7)] {
+        let n = k * k;
+        let (pairs, truth) = synthetic(k, noise_px, seed);
+        let fit = fit_nine_point(&pairs, &OutlierRule::default()).unwrap();
+        let mut worst = 0.0f64;
+        for u in (0..=720).step_by(40) {
+            for v in (0..=540).step_by(30) {
+                let (p, t) = (fit.map.apply(u as f64, v as f64), truth(u as f64, v as f64));
+                worst = worst.max((p[0] - t[0]).hypot(p[1] - t[1]));
+            }
         }
+        eprintln!("{n} pairs: worst map error across 720x540: {worst:.4} mm, rms residual {:.4} mm", fit.rms_mm);
+        assert!(worst < 0.05, "{n} pairs: {worst}");
+        assert!(fit.dropped.is_empty());
     }
-    eprintln!("worst map error across 720x540: {worst:.4} mm, rms residual {:.4} mm", fit.rms_mm);
-    assert!(worst < 0.05, "{worst}");
-    assert!(fit.dropped.is_empty());
 }
 
 #[test]
 fn gross_outliers_are_dropped_and_reported() {
-    let (mut pairs, truth) = synthetic(12, 0.1, 11);
+    let (mut pairs, truth) = synthetic(4, 0.1, 11);
     pairs[3].x_mm += 2.0;
     pairs[8].y_mm -= 1.5;
     let fit = fit_nine_point(&pairs, &OutlierRule::default()).unwrap();

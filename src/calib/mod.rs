@@ -13,6 +13,18 @@
 //!
 //! Units are named in the fields: millimetres and pixels for the planar calibrations (as in the
 //! paper and the CSV), metres for poses.
+//!
+//! ```
+//! use celltwin::calib::{fit_nine_point, OutlierRule, PointPair};
+//! // Four pairs of a camera with 0.25 mm/px whose v axis runs against robot Y.
+//! let pairs: Vec<PointPair> = [(0.0, 0.0), (400.0, 0.0), (0.0, 300.0), (400.0, 300.0)]
+//!     .iter()
+//!     .map(|&(u, v)| PointPair { u_px: u, v_px: v, x_mm: 100.0 + 0.25 * u, y_mm: 200.0 - 0.25 * v })
+//!     .collect();
+//! let fit = fit_nine_point(&pairs, &OutlierRule::default()).unwrap();
+//! let [x, y] = fit.map.apply(200.0, 100.0);
+//! assert!((x - 150.0).abs() < 1e-9 && (y - 175.0).abs() < 1e-9 && fit.max_mm < 1e-9);
+//! ```
 
 mod active;
 mod affine;
