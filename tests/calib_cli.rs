@@ -34,6 +34,20 @@ fn nine_point_text_prints_m_rms_and_max() {
     }
 }
 
+#[test]
+fn nine_point_json_reports_a_dropped_outlier() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("with_outlier.csv");
+    // Table 9 plus a tenth pair whose robot reading is 1.5 mm off the map.
+    let text = std::fs::read_to_string(table9()).unwrap() + "400.00,300.00,187.97,214.88\n";
+    std::fs::write(&path, text).unwrap();
+    let (code, stdout, stderr) = run(&["calibrate", "nine-point", "--points", path.to_str().unwrap(), "--json"]);
+    assert_eq!(code, 0, "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(v["dropped"][0]["index"], 9, "{stdout}");
+    assert!(v["residuals_mm"][9].as_f64().unwrap() > 1.0 && v["max_mm"].as_f64().unwrap() < 0.025);
+}
+
 fn bad(dir: &Path, name: &str, text: &str) -> (i32, String) {
     let path = dir.join(name);
     std::fs::write(&path, text).unwrap();

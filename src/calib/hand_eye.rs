@@ -10,8 +10,8 @@
 //! every encoder pose are fitted to all detections, each residual weighted by its expected noise
 //! ([`HandEyeNoise`]). Refining on the reprojection error alone, with the encoder poses taken as
 //! exact, was tried first and came out worse than the closed form (0.02–0.12° against 0.01–0.05°
-//! over 16 simulated runs): 0.01° of encoder noise moves the image more than 0.1 px of corner
-//! noise, and the solver bent `X` to absorb it.
+//! over 16 simulated runs with tilts up to 25°): 0.01° of encoder noise moves the image more than
+//! 0.1 px of corner noise, and the solver bent `X` to absorb it.
 
 use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, Point2, Point3, Translation3, UnitQuaternion, Vector3};
 use serde::Serialize;
