@@ -18,12 +18,15 @@ fn the_belt_carries_a_pallet_at_the_commanded_speed_within_one_percent() {
         port.set_stopper(Station::Unloading, false);
         w.add_pallet(-0.5, Some(0)).unwrap();
         w.run_for(1.0);
-        let x0 = w.truth().pallets[0].pose.translation.x;
+        let t0 = w.truth();
         w.run_for(2.0);
-        let x1 = w.truth().pallets[0].pose.translation.x;
-        let measured = (x1 - x0) / 2.0 * 1e3;
-        eprintln!("belt {v} mm/s: pallet {measured:.4} mm/s ({:+.3} %)", (measured / v - 1.0) * 100.0);
+        let t1 = w.truth();
+        let measured = (t1.pallets[0].pose.translation.x - t0.pallets[0].pose.translation.x) / 2.0 * 1e3;
+        let in_pocket = |t: &celltwin::world::Truth| (t.pallets[0].pose.inverse() * t.frames[0].pose).translation.vector;
+        let slide = (in_pocket(&t1) - in_pocket(&t0)).norm();
+        eprintln!("belt {v} mm/s: pallet {measured:.4} mm/s ({:+.3} %), frame slid {:.5} mm in its pocket", (measured / v - 1.0) * 100.0, slide * 1e3);
         assert!((measured / v - 1.0).abs() < 0.01, "{v} mm/s commanded, {measured} mm/s measured");
+        assert!(slide < 1e-5, "the frame rides with its pallet: slid {slide} m");
     }
 }
 

@@ -170,9 +170,10 @@ impl StationDevice {
         self.signals.clamped = self.clamped.is_some();
     }
 
-    /// Raise or lower the stopper blade.
+    /// Raise or lower the stopper blade (waking the pallets it held back).
     pub(crate) fn set_stopper(&mut self, phys: &mut PhysicsWorld, up: bool) {
         phys.colliders[self.stopper].set_enabled(up);
+        phys.wake_up_all(true);
         self.signals.stopper_up = up;
     }
 

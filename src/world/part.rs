@@ -18,6 +18,9 @@ const FRAME_SAGITTA_M: f64 = 2e-5;
 const FRAME_FRICTION: Real = 0.5;
 /// Thickness of the place fixture's plate, m.
 const FIXTURE_THICKNESS_M: f64 = 0.01;
+/// Pallets and frames sleep below this speed (in `length_unit`s per second, i.e. 0.5 mm/s): far
+/// below the slowest belt, so a carried pallet never dozes off, while a stopped one rests.
+const SLEEP_THRESHOLD: Real = 0.005;
 /// Clearance kept between a placed frame and the pocket's walls, m.
 const POCKET_CLEARANCE_M: f64 = 1e-4;
 
@@ -55,9 +58,9 @@ impl PalletBody {
         );
         let rb = RigidBodyBuilder::dynamic()
             .pose(to_pose(&pose))
-            .can_sleep(false)
             .additional_mass_properties(MassProperties::new(Vector::new(0.0, 0.0, (h / 2.0) as Real), m as Real, inertia));
         let body = phys.insert_body(rb);
+        phys.bodies[body].activation_mut().normalized_linear_threshold = SLEEP_THRESHOLD;
         let co = ColliderBuilder::compound(parts).density(0.0).friction(0.8);
         let collider = phys.insert_collider(co, Some(body));
         PalletBody { body, collider, floor_m: floor }
@@ -99,6 +102,7 @@ impl FrameBody {
             inertia_glam,
         ));
         let body = phys.insert_body(rb);
+        phys.bodies[body].activation_mut().normalized_linear_threshold = SLEEP_THRESHOLD;
         let co = ColliderBuilder::trimesh(mesh.vertices, mesh.triangles).map_err(|e| err(format!("the collider mesh is invalid: {e}")))?;
         let collider = phys.insert_collider(co.density(0.0).friction(FRAME_FRICTION), Some(body));
         Ok(FrameBody { body, collider, model: index, mass_kg: mass, com_local: com })
