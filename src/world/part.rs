@@ -263,3 +263,44 @@ pub(crate) fn fixture_pose(spec: &ScenarioFile) -> Isometry3<f64> {
     let l = &spec.layout;
     Isometry3::translation(l.place_station_mm[0] * 1e-3, l.place_station_mm[1] * 1e-3, l.fixture_height_mm * 1e-3)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::{ASSETS_DIR, resolve_frame};
+
+    #[test]
+    fn a_ray_over_a_hole_misses_the_frame_collider_and_one_over_material_hits_its_top() {
+        for name in ["frame-a", "frame-b", "frame-c", "frame-d"] {
+            let model = FrameModel::load(&resolve_frame(name, std::path::Path::new(ASSETS_DIR))).unwrap();
+            let mesh = FrameMesh::build(&model).unwrap();
+            let (mass, com, inertia) = mesh.mass_properties(&model);
+            assert!((mass - model.mass_kg()).abs() < 1e-12 && inertia[(2, 2)] > 0.0 && com.z == model.thickness_m / 2.0);
+            let shape = SharedShape::trimesh(mesh.vertices, mesh.triangles).unwrap();
+            let down = |x: f64, y: f64| Ray::new(Vector::new(x as Real, y as Real, 0.01), Vector::new(0.0, 0.0, -1.0));
+            for hole in &model.holes {
+                let c = hole.center();
+                assert!(shape.cast_ray(&Pose::IDENTITY, &down(c.x, c.y), 1.0, false).is_none(), "{name}: a ray through the hole at {c:?} hits");
+            }
+            let (lo, hi) = model.outline.bounding_box();
+            let mut hits = 0;
+            for i in 0..40 {
+                for j in 0..20 {
+                    let p = Point2::new(lo.x + (hi.x - lo.x) * (i as f64 + 0.5) / 40.0, lo.y + (hi.y - lo.y) * (j as f64 + 0.5) / 20.0);
+                    // Skip points within a tessellation chord of an edge.
+                    let edge = model.outline.signed_distance(p).abs().min(model.holes.iter().map(|h| h.signed_distance(p).abs()).fold(f64::MAX, f64::min));
+                    if edge < 1e-4 {
+                        continue;
+                    }
+                    let hit = shape.cast_ray(&Pose::IDENTITY, &down(p.x, p.y), 1.0, false);
+                    assert_eq!(hit.is_some(), model.is_material(p), "{name} at {p:?}");
+                    if let Some(t) = hit {
+                        assert!((0.01 - t as f64 - model.thickness_m).abs() < 1e-6, "{name}: the top face is at the thickness");
+                        hits += 1;
+                    }
+                }
+            }
+            assert!(hits > 300, "{name}: {hits}");
+        }
+    }
+}
