@@ -67,3 +67,53 @@ fn the_arm_follows_joint_targets_and_refuses_ones_past_its_limits() {
     let mut plain = World::for_trial(&Scenario::default_embedded().unwrap(), 0).unwrap();
     assert_eq!(plain.port().move_arm(q), Err(WorldError::NoArm));
 }
+
+#[test]
+fn in_a_ur5_cell_the_suction_head_on_tool0_picks_a_frame_from_the_fixture() {
+    use celltwin::scenario::CellKind;
+    use celltwin::world::ur5::inverse_kinematics;
+    use nalgebra::{Isometry3, UnitQuaternion, Vector3};
+    let mut s = Scenario::default_embedded().unwrap();
+    s.spec.cell = CellKind::Ur5;
+    s.spec.ur5.enabled = true;
+    let mut w = World::for_trial(&s, 0).unwrap();
+    let fixture = w.truth().fixture;
+    w.add_frame_at(0, fixture).unwrap();
+    w.run_for(0.2);
+    let base = w.arm_base_pose().unwrap();
+    let flip = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI);
+    // Grip frame-a at (−45, 0) mm: all four cups on material.
+    let grip = |lift: f64| w_grip(&w, lift);
+    fn w_grip(w: &World, lift: f64) -> Isometry3<f64> {
+        w.truth().frames[0].pose * Isometry3::translation(-0.045, 0.0, 1.5e-3 + lift)
+    }
+    let joints_for = |head: Isometry3<f64>| {
+        let tool0 = base.inverse() * head * flip;
+        let reference = [0.0, -1.2, 1.2, -1.57, -1.57, 0.0];
+        let d = |q: &[f64; 6]| q.iter().zip(&reference).map(|(a, b)| (a - b).powi(2)).sum::<f64>();
+        inverse_kinematics(&tool0, 0.0).into_iter().min_by(|a, b| d(a).total_cmp(&d(b))).expect("reachable")
+    };
+    let at = grip(0.0);
+    w.set_arm_joints(joints_for(at)).unwrap();
+    w.run_for(0.05);
+    let err = (w.truth().suction_head.translation.vector - at.translation.vector).norm();
+    assert!(err < 2e-4, "the head reaches the grip within {err} m");
+    w.port().set_vacuum(true);
+    w.step();
+    let seal = w.truth().seal;
+    eprintln!("UR5 grip: head {:.4} mm from target, seal {:?}", err * 1e3, seal.fractions);
+    assert!(seal.holding.is_some() && seal.fractions.iter().all(|f| *f == 1.0), "{seal:?}");
+    // Lift 50 mm in 1 s, the joint targets following a smooth ramp (a stiff position motor
+    // given the whole step at once would fling the part).
+    let (q0, q1) = (joints_for(at), joints_for(Isometry3::translation(0.0, 0.0, 0.05) * at));
+    for k in 1..=240 {
+        let f = k as f64 / 240.0;
+        let s = f * f * (3.0 - 2.0 * f);
+        w.port().move_arm(std::array::from_fn(|i| q0[i] + (q1[i] - q0[i]) * s)).unwrap();
+        w.step();
+    }
+    w.run_for(0.5);
+    let t = w.truth();
+    eprintln!("lifted: frame at z = {:.2} mm, still held {}", t.frames[0].pose.translation.z * 1e3, t.seal.holding.is_some());
+    assert!(t.seal.holding.is_some() && t.frames[0].pose.translation.z > fixture.translation.z + 0.045);
+}

@@ -27,7 +27,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rapier3d::prelude::*;
 
-use crate::scenario::Scenario;
+use crate::scenario::{CellKind, Scenario};
 
 pub use conveyor::{Station, StationSignals};
 pub use gantry::{Axis, GantryReading, GantryTarget};
@@ -122,6 +122,8 @@ pub struct World {
     pub(crate) gantry: gantry::Gantry,
     pub(crate) suction: suction::SuctionHead,
     pub(crate) arm: Option<ur5::Ur5Arm>,
+    /// The suction head is on the UR5's tool0 (a UR5 cell) rather than on the gantry.
+    pub(crate) head_on_arm: bool,
     pub(crate) light_on: bool,
     pub(crate) camera_triggers: Vec<CameraTrigger>,
 }
@@ -160,6 +162,7 @@ impl World {
         let gantry = gantry::Gantry::new(&spec.gantry, &mut phys);
         let suction = suction::SuctionHead::new(&spec.suction);
         let arm = if spec.ur5.enabled { Some(ur5::Ur5Arm::mount(&mut phys, &spec.ur5)?) } else { None };
+        let head_on_arm = arm.is_some() && spec.cell == CellKind::Ur5;
         Ok(World {
             phys,
             rng,
@@ -172,6 +175,7 @@ impl World {
             gantry,
             suction,
             arm,
+            head_on_arm,
             light_on: false,
             camera_triggers: Vec::new(),
         })
@@ -266,18 +270,32 @@ impl World {
         &self.scenario
     }
 
+    /// What carries the suction head at time `t`: the gantry (its motion known ahead from its
+    /// profiles), or in a UR5 cell the arm's tool0 (its last step's motion).
+    fn carrier(&self, t: f64) -> suction::Carrier {
+        match &self.arm {
+            Some(arm) if self.head_on_arm => arm.carrier(&self.phys),
+            _ => suction::Carrier { body: self.gantry.body, motion: self.gantry.motion(t) },
+        }
+    }
+
     /// Advance the world by one fixed step of [`DT_S`].
     pub fn step(&mut self) {
         let t_next = self.time_s + DT_S;
         self.gantry.drive(&mut self.phys, t_next);
-        self.suction.update_hold(&mut self.phys, &self.gantry, &self.frames, t_next);
+        let carrier = self.carrier(t_next);
+        self.suction.update_hold(&mut self.phys, &carrier, &self.frames);
         if let Some(arm) = &mut self.arm {
             arm.drive(&mut self.phys);
         }
         let hooks = conveyor::BeltHooks { belt: self.belt.collider, velocity: self.belt.surface_velocity() };
         self.phys.step_with_events(&hooks, &());
         self.time_s = t_next;
-        self.suction.update_seal(&mut self.phys, &self.gantry, &self.frames, self.time_s);
+        if let Some(arm) = &mut self.arm {
+            arm.track(&self.phys);
+        }
+        let carrier = self.carrier(self.time_s);
+        self.suction.update_seal(&mut self.phys, &carrier, &self.frames);
         for s in &mut self.stations {
             s.sense(&self.phys, &self.pallets);
         }

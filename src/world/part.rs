@@ -96,7 +96,8 @@ impl FrameBody {
             Vector::new(i[(0, 1)], i[(1, 1)], i[(2, 1)]),
             Vector::new(i[(0, 2)], i[(1, 2)], i[(2, 2)]),
         );
-        let rb = RigidBodyBuilder::dynamic().pose(to_pose(&pose)).additional_mass_properties(MassProperties::with_inertia_matrix(
+        // CCD: a dropped or flung 1.5 mm plate must not tunnel through what it falls on.
+        let rb = RigidBodyBuilder::dynamic().pose(to_pose(&pose)).ccd_enabled(true).additional_mass_properties(MassProperties::with_inertia_matrix(
             Vector::new(com.x as Real, com.y as Real, com.z as Real),
             mass as Real,
             inertia_glam,

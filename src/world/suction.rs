@@ -16,7 +16,7 @@
 use nalgebra::{Isometry3, Matrix2, Point3, Vector2, Vector3};
 use rapier3d::prelude::*;
 
-use super::gantry::{Gantry, HeadMotion};
+use super::gantry::HeadMotion;
 use super::part::FrameBody;
 use super::{FrameId, GRAVITY_M_S2, to_iso, to_pose};
 use crate::scenario;
@@ -46,6 +46,13 @@ pub struct SealState {
     pub holding: Option<FrameId>,
     /// How many times a held part has been lost because the force balance failed.
     pub drops: u32,
+}
+
+/// What carries the suction head at an instant: the body the held part is jointed to, and the
+/// head's motion (its pose is the tip plane's, cups facing −z).
+pub(crate) struct Carrier {
+    pub(crate) body: RigidBodyHandle,
+    pub(crate) motion: HeadMotion,
 }
 
 /// The head's model and state.
@@ -131,13 +138,12 @@ impl SuctionHead {
         }
     }
 
-    /// Before a step: while a part is held, check the force balance under the head's motion at
-    /// `t`; if it fails, the seal breaks and the part drops.
-    pub(crate) fn update_hold(&mut self, phys: &mut PhysicsWorld, gantry: &Gantry, frames: &[FrameBody], t: f64) {
+    /// Before a step: while a part is held, check the force balance under the carrier's motion;
+    /// if it fails, the seal breaks and the part drops.
+    pub(crate) fn update_hold(&mut self, phys: &mut PhysicsWorld, carrier: &Carrier, frames: &[FrameBody]) {
         let (Some(_), Some(i)) = (self.joint, self.target) else { return };
-        let motion = gantry.motion(t);
         let frame_pose = to_iso(phys.bodies[frames[i].body].position());
-        if !self.holds(&motion, &frames[i], &frame_pose) {
+        if !self.holds(&carrier.motion, &frames[i], &frame_pose) {
             self.release(phys);
             self.drops += 1;
             self.broken = true;
@@ -146,11 +152,11 @@ impl SuctionHead {
 
     /// After a step: with the vacuum on and nothing held, find which cups seal on which frame,
     /// and grip it if the force balance holds.
-    pub(crate) fn update_seal(&mut self, phys: &mut PhysicsWorld, gantry: &Gantry, frames: &[FrameBody], t: f64) {
+    pub(crate) fn update_seal(&mut self, phys: &mut PhysicsWorld, carrier: &Carrier, frames: &[FrameBody]) {
         if !self.vacuum_on || self.broken || self.joint.is_some() {
             return;
         }
-        let head = to_iso(phys.bodies[gantry.body].position());
+        let head = carrier.motion.pose;
         let mut best: Option<(usize, [f64; NOZZLES], Vec<Vector2<f64>>)> = None;
         for (i, f) in frames.iter().enumerate() {
             let co = &phys.colliders[f.collider];
@@ -174,11 +180,10 @@ impl SuctionHead {
         self.sealed = sealed;
         self.target = Some(i);
         let frame_pose = to_iso(phys.bodies[frames[i].body].position());
-        let motion = HeadMotion { pose: head, ..gantry.motion(t) };
-        if self.holds(&motion, &frames[i], &frame_pose) {
-            let rel = head.inverse() * frame_pose;
+        if self.holds(&carrier.motion, &frames[i], &frame_pose) {
+            let rel = to_iso(phys.bodies[carrier.body].position()).inverse() * frame_pose;
             let joint = FixedJointBuilder::new().local_frame1(to_pose(&rel)).local_frame2(Pose::IDENTITY).contacts_enabled(false);
-            self.joint = Some(phys.insert_impulse_joint(gantry.body, frames[i].body, joint));
+            self.joint = Some(phys.insert_impulse_joint(carrier.body, frames[i].body, joint));
         }
     }
 

@@ -50,6 +50,9 @@ pub struct Truth {
     pub pallets: Vec<PalletTruth>,
     /// The gantry TCP's true pose (tip plane, z up; the head's R rotation about z).
     pub tcp: Isometry3<f64>,
+    /// The suction head's tip plane (cups along −z): on the gantry it is the TCP; in a UR5 cell
+    /// it hangs from tool0.
+    pub suction_head: Isometry3<f64>,
     /// The suction head's seal and grip.
     pub seal: SealState,
     /// The place fixture's frame (top-face centre).
@@ -76,8 +79,11 @@ pub enum VisualTag {
         /// Its model's index in the scenario.
         model: usize,
     },
-    /// The gantry's suction head; pose: the TCP in the tip plane.
+    /// The gantry's head carriage; pose: the TCP in the tip plane.
     GantryHead,
+    /// The four-nozzle suction head (on the gantry, or on the UR5's tool0 in a UR5 cell); pose:
+    /// its tip plane, cups along −z.
+    SuctionHead,
     /// UR5 link `i` of `assets/ur5.urdf` (in file order); pose: the link's frame.
     Ur5Link(usize),
 }
@@ -123,6 +129,7 @@ pub(super) fn collect(w: &World) -> Truth {
         frames,
         pallets,
         tcp: to_iso(w.phys.bodies[w.gantry.body].position()),
+        suction_head: w.carrier(w.time_s).motion.pose,
         seal,
         fixture,
         arm_tool0: w.arm.as_ref().map(|a| a.tool0_pose(&w.phys)),
@@ -146,6 +153,7 @@ pub(super) fn visual_poses(w: &World) -> Vec<VisualPose> {
         out.push(VisualPose { tag: VisualTag::Frame { id: FrameId(i), model: f.model }, pose: to_iso(w.phys.bodies[f.body].position()) });
     }
     out.push(VisualPose { tag: VisualTag::GantryHead, pose: to_iso(w.phys.bodies[w.gantry.body].position()) });
+    out.push(VisualPose { tag: VisualTag::SuctionHead, pose: w.carrier(w.time_s).motion.pose });
     if let Some(arm) = &w.arm {
         for (i, pose) in arm.link_poses(&w.phys).into_iter().enumerate() {
             out.push(VisualPose { tag: VisualTag::Ur5Link(i), pose });

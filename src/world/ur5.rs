@@ -7,7 +7,9 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use rapier3d::prelude::*;
 use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
 
-use super::{WorldError, to_iso, to_pose};
+use super::gantry::HeadMotion;
+use super::suction::Carrier;
+use super::{DT_S, WorldError, to_iso, to_pose};
 use crate::scenario;
 
 /// The UR5 URDF the world mounts.
@@ -101,11 +103,15 @@ pub fn inverse_kinematics(pose: &Isometry3<f64>, q6_hint: f64) -> Vec<[f64; 6]> 
 pub(crate) struct Ur5Arm {
     /// Link bodies in URDF order (`base`, six moving links, `tool0`).
     links: Vec<RigidBodyHandle>,
+    tool0: RigidBodyHandle,
     joints: [MultibodyJointHandle; 6],
     limits: [[f64; 2]; 6],
     targets: [f64; 6],
     /// The targets changed since the motors were last written (the arm must wake).
     moved: bool,
+    /// tool0's velocity and acceleration at the last step, cell frame.
+    tool0_vel: Vector3<f64>,
+    tool0_accel: Vector3<f64>,
 }
 
 impl Ur5Arm {
@@ -129,8 +135,9 @@ impl Ur5Arm {
         let (Ok(joints), Ok(limits)) = (<[MultibodyJointHandle; 6]>::try_from(moving), <[[f64; 2]; 6]>::try_from(limits)) else {
             return Err(err("expected six revolute joints before tool0's fixed joint".into()));
         };
-        let links = handles.links.iter().map(|l| l.body).collect();
-        let mut arm = Ur5Arm { links, joints, limits, targets: [0.0; 6], moved: true };
+        let links: Vec<RigidBodyHandle> = handles.links.iter().map(|l| l.body).collect();
+        let tool0 = *links.last().ok_or_else(|| err("the URDF has no links".into()))?;
+        let mut arm = Ur5Arm { links, tool0, joints, limits, targets: [0.0; 6], moved: true, tool0_vel: Vector3::zeros(), tool0_accel: Vector3::zeros() };
         arm.drive(phys);
         Ok(arm)
     }
@@ -192,9 +199,24 @@ impl Ur5Arm {
         Ok(())
     }
 
+    /// After a step: differentiate tool0's velocity into its acceleration.
+    pub(crate) fn track(&mut self, phys: &PhysicsWorld) {
+        let l = phys.bodies[self.tool0].linvel();
+        let v = Vector3::new(l.x as f64, l.y as f64, l.z as f64);
+        self.tool0_accel = (v - self.tool0_vel) / DT_S;
+        self.tool0_vel = v;
+    }
+
+    /// The suction head on tool0: its cups face along tool0's +z, so the head frame (cups along
+    /// −z) is tool0 turned by π about x. Rotation rates are not modelled in its load.
+    pub(crate) fn carrier(&self, phys: &PhysicsWorld) -> Carrier {
+        let pose = self.tool0_pose(phys) * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI);
+        Carrier { body: self.tool0, motion: HeadMotion { pose, accel: self.tool0_accel, omega: 0.0, alpha: 0.0 } }
+    }
+
     /// tool0's pose in the cell frame.
     pub(crate) fn tool0_pose(&self, phys: &PhysicsWorld) -> Isometry3<f64> {
-        self.links.last().map_or(Isometry3::identity(), |h| to_iso(phys.bodies[*h].position()))
+        to_iso(phys.bodies[self.tool0].position())
     }
 
     /// Every link's pose in the cell frame, in URDF order.
