@@ -113,7 +113,7 @@ impl CellIo for CellPort<'_> {
 
     fn set_vacuum(&mut self, on: bool) {
         let w = &mut *self.world;
-        w.suction.set_vacuum(&mut w.phys, on);
+        w.suction.set_vacuum(&mut w.phys, &w.frames, on);
     }
 
     fn set_clamp(&mut self, station: Station, closed: bool) {

@@ -104,19 +104,23 @@ impl SuctionHead {
     }
 
     /// Turn the vacuum on or off; off releases a held part.
-    pub(crate) fn set_vacuum(&mut self, phys: &mut PhysicsWorld, on: bool) {
+    pub(crate) fn set_vacuum(&mut self, phys: &mut PhysicsWorld, frames: &[FrameBody], on: bool) {
         if on && !self.vacuum_on {
             self.broken = false;
         }
         self.vacuum_on = on;
         if !on {
-            self.release(phys);
+            self.release(phys, frames);
         }
     }
 
-    fn release(&mut self, phys: &mut PhysicsWorld) {
+    fn release(&mut self, phys: &mut PhysicsWorld, frames: &[FrameBody]) {
         if let Some(j) = self.joint.take() {
             phys.remove_impulse_joint(j);
+            if let Some(i) = self.target {
+                // Free again, it may fall fast: continuous collision detection back on.
+                phys.bodies[frames[i].body].enable_ccd(true);
+            }
         }
         self.target = None;
         self.fractions = [0.0; NOZZLES];
@@ -144,7 +148,7 @@ impl SuctionHead {
         let (Some(_), Some(i)) = (self.joint, self.target) else { return };
         let frame_pose = to_iso(phys.bodies[frames[i].body].position());
         if !self.holds(&carrier.motion, &frames[i], &frame_pose) {
-            self.release(phys);
+            self.release(phys, frames);
             self.drops += 1;
             self.broken = true;
         }
@@ -184,6 +188,8 @@ impl SuctionHead {
             let rel = to_iso(phys.bodies[carrier.body].position()).inverse() * frame_pose;
             let joint = FixedJointBuilder::new().local_frame1(to_pose(&rel)).local_frame2(Pose::IDENTITY).contacts_enabled(false);
             self.joint = Some(phys.insert_impulse_joint(carrier.body, frames[i].body, joint));
+            // Carried, it moves with the head: no need for continuous collision detection.
+            phys.bodies[frames[i].body].enable_ccd(false);
         }
     }
 
