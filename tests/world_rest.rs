@@ -49,3 +49,15 @@ fn seeded_placements_differ_between_trials_and_repeat_within_one() {
         assert!(p.rotation.angle() <= 5f64.to_radians() + 1e-9);
     }
 }
+
+#[test]
+fn a_pallet_with_an_unknown_frame_model_or_no_position_is_refused() {
+    use celltwin::world::WorldError;
+    let s = Scenario::default_embedded().unwrap();
+    let mut w = World::for_trial(&s, 0).unwrap();
+    assert_eq!(w.add_pallet(0.0, Some(5)), Err(WorldError::NoSuchFrameModel { index: 5, count: 1 }));
+    assert!(matches!(w.add_pallet(f64::NAN, None), Err(WorldError::NonFinite { .. })));
+    assert!(w.truth().pallets.is_empty());
+    let (p, f) = w.add_pallet(0.0, Some(0)).unwrap();
+    assert_eq!((p.0, f.map(|f| f.0)), (0, Some(0)));
+}

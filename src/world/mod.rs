@@ -184,8 +184,9 @@ impl World {
     /// Put a pallet on the belt, its centre `along_belt_m` downstream of the loading station
     /// (negative: upstream), carrying a frame of the scenario's model `frame_model` (or empty).
     /// The frame lies in the pocket with an offset and rotation drawn from the scenario's
-    /// `placement` (clamped so that it stays inside the pocket).
-    pub fn add_pallet(&mut self, along_belt_m: f64, frame_model: Option<usize>) -> Result<PalletId, WorldError> {
+    /// `placement` (clamped so that it stays inside the pocket). Returns the pallet's id and its
+    /// frame's.
+    pub fn add_pallet(&mut self, along_belt_m: f64, frame_model: Option<usize>) -> Result<(PalletId, Option<FrameId>), WorldError> {
         if !along_belt_m.is_finite() {
             return Err(WorldError::NonFinite { what: "pallet position" });
         }
@@ -199,14 +200,23 @@ impl World {
         let pose = self.belt.pose_along(along_belt_m);
         let pallet = part::PalletBody::spawn(&mut self.phys, &spec.pallet, pose);
         let id = PalletId(self.pallets.len());
+        let mut frame_id = None;
         if let Some(k) = frame_model {
             let placement = part::draw_placement(&mut self.rng, &spec.placement, &spec.pallet, &models[k]);
             let pose = pallet.pocket_floor(&self.phys) * placement;
-            let frame = part::FrameBody::spawn(&mut self.phys, &models[k], k, pose)?;
-            self.frames.push(frame);
+            match part::FrameBody::spawn(&mut self.phys, &models[k], k, pose) {
+                Ok(frame) => {
+                    frame_id = Some(FrameId(self.frames.len()));
+                    self.frames.push(frame);
+                }
+                Err(e) => {
+                    self.phys.remove_body_with_colliders(pallet.body, true);
+                    return Err(e);
+                }
+            }
         }
         self.pallets.push(pallet);
-        Ok(id)
+        Ok((id, frame_id))
     }
 
     /// Put a frame of model `frame_model` at a pose in the cell (frame-local origin: outline
