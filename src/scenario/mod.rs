@@ -318,7 +318,7 @@ pub struct Pallet {
 
 impl Default for Pallet {
     fn default() -> Self {
-        Pallet { size_mm: [180.0, 110.0, 12.0], pocket_mm: [152.0, 78.0], pocket_depth_mm: 1.0, mass_kg: 0.4 }
+        Pallet { size_mm: [190.0, 120.0, 12.0], pocket_mm: [160.0, 92.0], pocket_depth_mm: 1.0, mass_kg: 0.4 }
     }
 }
 
