@@ -140,14 +140,20 @@ impl std::fmt::Debug for Renderer {
     }
 }
 
+/// The backends to search: the one `CELLTWIN_BACKEND` names, else wgpu's `WGPU_BACKEND`, else all.
 fn backends_from_env() -> Result<wgpu::Backends, RenderError> {
     match std::env::var(BACKEND_ENV) {
-        Ok(value) => match value.to_ascii_lowercase().as_str() {
-            "gl" => Ok(wgpu::Backends::GL),
-            "vulkan" => Ok(wgpu::Backends::VULKAN),
-            _ => Err(RenderError::UnknownBackend { value }),
-        },
+        Ok(value) => parse_backend(&value),
         Err(_) => Ok(wgpu::Backends::from_env().unwrap_or(wgpu::Backends::VULKAN | wgpu::Backends::GL)),
+    }
+}
+
+/// The backend a `CELLTWIN_BACKEND` value names.
+fn parse_backend(value: &str) -> Result<wgpu::Backends, RenderError> {
+    match value.to_ascii_lowercase().as_str() {
+        "gl" => Ok(wgpu::Backends::GL),
+        "vulkan" => Ok(wgpu::Backends::VULKAN),
+        _ => Err(RenderError::UnknownBackend { value: value.to_string() }),
     }
 }
 
@@ -617,3 +623,22 @@ fn view_uniform(scene: &Scene, camera: &Camera, gain: f64) -> Result<ViewUniform
     })
 }
 
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn backend_names_parse_and_a_typo_is_an_error_naming_the_variable() {
+        assert_eq!(parse_backend("GL").unwrap(), wgpu::Backends::GL);
+        assert_eq!(parse_backend("vulkan").unwrap(), wgpu::Backends::VULKAN);
+        let e = parse_backend("vulkn").unwrap_err().to_string();
+        assert!(e.contains("CELLTWIN_BACKEND") && e.contains("vulkn"), "{e}");
+    }
+
+    #[test]
+    fn no_adapter_error_names_the_packages_to_install() {
+        let e = RenderError::NoAdapter { backends: "GL".into() }.to_string();
+        assert!(e.contains("libegl-mesa0") && e.contains("mesa-vulkan-drivers"), "{e}");
+    }
+}
