@@ -1,11 +1,13 @@
 //! The projection the GPU uses is exactly the camera's K: the intensity centroid of a small
 //! bright disk rendered at a known 3D point matches `Camera::project` of its centre, for an
-//! off-centre principal point and unequal focal lengths.
+//! off-centre principal point and unequal focal lengths; with radial distortion, the sensor
+//! model moves it to the distorted projection.
 
 use celltwin::geom::{P2, Shape};
 use celltwin::render::{Antialiasing, Camera, Instance, Intrinsics, Mesh, Renderer, RingLight, Scene};
 use image::GrayImage;
 use nalgebra::{Isometry3, Point3, Vector3};
+use rand::SeedableRng;
 
 /// Intensity centroid of the pixels within `radius` px of `around`.
 fn centroid(image: &GrayImage, around: [f64; 2], radius: f64) -> [f64; 2] {
@@ -44,4 +46,28 @@ fn disk_centroids_match_the_projection_of_their_centres() {
         assert!(error < 0.015, "disk at ({x}, {y}): centroid {found:?} vs projection {expected:?}");
     }
     println!("worst centroid error {worst:.4} px on {}", renderer.adapter_description());
+}
+
+#[test]
+fn distorted_render_matches_the_distorted_projection() {
+    let renderer = Renderer::new(Antialiasing { msaa: 4, supersample: 4 }).expect("a graphics adapter (GPU, llvmpipe or lavapipe)");
+    let intrinsics = Intrinsics { width: 640, height: 480, fx: 1000.0, fy: 1000.0, cx: 319.5, cy: 239.5, k1: -0.3, k2: 0.1 };
+    let camera = Camera::looking_down(intrinsics, Vector3::new(0.0, 0.0, 0.5), 0.0);
+    let disk = Shape::Circle { center: P2::origin(), radius: 3e-3 }.to_polygon(1e-7);
+    let mesh = renderer.upload(&Mesh::extruded("disk", &disk, &[], -1e-6, 0.0).unwrap()).unwrap();
+    let light = RingLight { intensity: 0.0, radius_m: 0.0, ambient: 1.0, working_distance_m: 0.5 };
+    // Normalised radius ≈ 0.25: barrel distortion pulls the disk ~5 px towards the centre.
+    let (x, y) = (0.1, -0.07);
+    let scene = Scene { instances: vec![Instance { mesh, pose_world_from_model: Isometry3::translation(x, y, 0.0), albedo: 1.0 }], light };
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+    let frame = renderer.render(&scene, &camera, &celltwin::render::Sensor::IDEAL, false, &mut rng).unwrap();
+    let centre = Point3::new(x, y, 0.0);
+    let distorted = camera.project(&centre).unwrap();
+    let ideal = camera.ideal().project(&centre).unwrap();
+    let found = centroid(&frame.image, distorted, 15.0);
+    let error = ((found[0] - distorted[0]).powi(2) + (found[1] - distorted[1]).powi(2)).sqrt();
+    let shift = ((ideal[0] - distorted[0]).powi(2) + (ideal[1] - distorted[1]).powi(2)).sqrt();
+    println!("distortion shift {shift:.2} px, centroid error {error:.4} px");
+    assert!(shift > 3.0, "the test disk must move visibly: {shift} px");
+    assert!(error < 0.1, "centroid {found:?} vs distorted projection {distorted:?} (ideal {ideal:?})");
 }
