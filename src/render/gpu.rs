@@ -116,6 +116,9 @@ struct FrameResources {
     instance_buffer: wgpu::Buffer,
     instance_capacity: usize,
     instance_data: Vec<InstanceRaw>,
+    /// Instance indices nearest first (by the camera-frame depth of their origin), so that the
+    /// depth test rejects what lies behind before it is shaded.
+    draw_order: Vec<usize>,
     targets: Vec<Targets>,
 }
 
@@ -272,6 +275,7 @@ impl Renderer {
             instance_buffer: Self::instance_buffer(&device, 0),
             instance_capacity: 0,
             instance_data: Vec::new(),
+            draw_order: Vec::new(),
             targets: Vec::new(),
         };
         Renderer { device, queue, adapter, antialiasing, shade_pipeline, depth_pipeline, downsample, meshes: RwLock::new(Vec::new()), frame: Mutex::new(frame) }
@@ -400,6 +404,10 @@ impl Renderer {
             }
             res.instance_data.push(InstanceRaw { camera_from_model: cols, albedo: inst.albedo as f32 });
         }
+        res.draw_order.clear();
+        res.draw_order.extend(0..res.instance_data.len());
+        let depth_of = |i: usize| res.instance_data[i].camera_from_model[3][2];
+        res.draw_order.sort_by(|&i, &j| depth_of(i).total_cmp(&depth_of(j)).then(i.cmp(&j)));
         if res.instance_data.len() > res.instance_capacity {
             res.instance_capacity = res.instance_data.len().next_power_of_two();
             res.instance_buffer = Self::instance_buffer(&self.device, res.instance_capacity);
@@ -480,8 +488,8 @@ impl Renderer {
         pass.set_pipeline(pipeline);
         pass.set_bind_group(0, &res.view_bind_group, &[]);
         let stride = size_of::<InstanceRaw>() as u64;
-        for (i, inst) in scene.instances.iter().enumerate() {
-            let mesh = &meshes[inst.mesh.0];
+        for &i in &res.draw_order {
+            let mesh = &meshes[scene.instances[i].mesh.0];
             pass.set_vertex_buffer(0, mesh.vertices.slice(..));
             pass.set_vertex_buffer(1, res.instance_buffer.slice(i as u64 * stride..(i as u64 + 1) * stride));
             pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);

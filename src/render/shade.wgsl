@@ -64,8 +64,10 @@ fn vs_scene(v: VertexIn) -> VertexOut {
 //   and ∫cos θ dθ/(c − e cos θ)² = 2πe/(c² − e²)^(3/2));
 // - a surface that sees part of the ring (a wall near the optical axis) takes d² ≈ c, which is
 //   off by e/c (under 3 % for the cameras of seed 000), and the exact mean of the clipped cosine:
-//   p.z / c² · (a·α + b·sin α) / π  with cos α = −a / b.
-// No loops: llvmpipe runs both sides of a branch, so every path must be cheap.
+//   p.z / c² · (a·α + b·sin α) / π  with cos α = −a / b, which is 0 for a ≤ −b (the surface
+//   faces away from the whole ring) and a for a ≥ b.
+// No loops and no library transcendentals: llvmpipe runs both sides of a branch, so every path
+// must be cheap; acos is the Abramowitz–Stegun 4.4.45 polynomial (error < 7e-5 rad).
 fn ring_irradiance(p: vec3<f32>, n: vec3<f32>, r2: f32) -> f32 {
     let a = -dot(n, p);
     let b = sqrt(r2 * dot(n.xy, n.xy));
@@ -74,11 +76,15 @@ fn ring_irradiance(p: vec3<f32>, n: vec3<f32>, r2: f32) -> f32 {
         let q = c * c - 4.0 * r2 * dot(p.xy, p.xy);
         return p.z * (a * c + 2.0 * r2 * dot(n.xy, p.xy)) / (q * sqrt(q));
     }
-    if (a <= -b) {
-        return 0.0;
-    }
-    let alpha = acos(-a / b);
-    return p.z * (a * alpha + b * sin(alpha)) / (3.14159265 * c * c);
+    let t = clamp(a / b, -1.0, 1.0);
+    let alpha = acos_fast(-t);
+    return p.z * b * (t * alpha + sqrt(1.0 - t * t)) / (3.14159265 * c * c);
+}
+
+fn acos_fast(x: f32) -> f32 {
+    let ax = abs(x);
+    let r = sqrt(1.0 - ax) * (1.5707288 + ax * (-0.2121144 + ax * (0.0742610 - 0.0187293 * ax)));
+    return select(r, 3.14159265 - r, x < 0.0);
 }
 
 @fragment
