@@ -190,6 +190,24 @@ mod tests {
     }
 
     #[test]
+    fn curves_are_tessellated_within_a_twentieth_of_an_offline_pixel() {
+        let s = Scenario::default_embedded().unwrap();
+        let limit_m = 0.05 * s.spec.cameras.offline.mm_per_px() * 1e-3;
+        for name in ["frame-a", "frame-b", "frame-c", "frame-d"] {
+            let path = crate::scenario::resolve_frame(name, std::path::Path::new(crate::scenario::ASSETS_DIR));
+            let model = FrameModel::load(&path).unwrap();
+            for shape in std::iter::once(&model.outline).chain(&model.holes) {
+                let worst = shape
+                    .to_polygon(MESH_SAGITTA_M)
+                    .edges()
+                    .map(|(a, b)| shape.signed_distance(P2::from((a.coords + b.coords) / 2.0)).abs())
+                    .fold(0.0, f64::max);
+                assert!(worst < limit_m, "{name}: chord error {worst} m ≥ {limit_m} m in {shape:?}");
+            }
+        }
+    }
+
+    #[test]
     fn pallet_volume_is_the_slab_minus_the_pocket() {
         let p = Pallet::default();
         let mesh = Mesh::pallet(&p).unwrap();
