@@ -31,7 +31,15 @@ pub fn write_views(scenario: &Scenario, out: &Path) -> anyhow::Result<()> {
     let meshes = CellMeshes::upload(&renderer, scenario)?;
     let views = cell_views(scenario, &renderer, &meshes, scenario.spec.seed)?;
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
-    println!("rendered `{}` on {} in {:.0} ms:", scenario.spec.name, renderer.adapter_description(), start.elapsed().as_secs_f64() * 1e3);
+    let aa = renderer.antialiasing();
+    println!(
+        "rendered `{}` on {} (msaa {} × supersample {}) in {:.0} ms:",
+        scenario.spec.name,
+        renderer.adapter_description(),
+        aa.msaa,
+        aa.supersample,
+        start.elapsed().as_secs_f64() * 1e3
+    );
     for (name, frame) in &views {
         let path = out.join(format!("{name}.png"));
         frame.image.save(&path).with_context(|| format!("cannot write {}", path.display()))?;

@@ -56,11 +56,6 @@ impl Antialiasing {
     pub fn from_settings(settings: &RenderSettings) -> Antialiasing {
         Antialiasing { msaa: settings.msaa, supersample: settings.supersample }
     }
-
-    /// Coverage samples per output pixel.
-    pub fn samples_per_pixel(&self) -> u32 {
-        self.msaa * self.supersample * self.supersample
-    }
 }
 
 #[repr(C)]
