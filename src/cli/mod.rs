@@ -5,6 +5,7 @@
 
 mod calibrate;
 mod check;
+mod render;
 
 use clap::{Parser, Subcommand};
 
@@ -27,6 +28,8 @@ pub enum Command {
     Check(check::CheckArgs),
     /// Calibrate from measured data (e.g. `calibrate nine-point --points PAIRS.csv`).
     Calibrate(calibrate::CalibrateArgs),
+    /// Render a scenario's camera views as PNG files.
+    Render(render::RenderArgs),
 }
 
 /// Run the command line; returns the process exit code.
@@ -35,12 +38,20 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
         None => default_run(),
         Some(Command::Check(args)) => check::run(&args),
         Some(Command::Calibrate(args)) => calibrate::run(&args),
+        Some(Command::Render(args)) => render::run(&args),
     }
 }
 
-/// What `celltwin` does with no arguments.
+/// Where the default run writes its pictures.
+const DEFAULT_OUT: &str = "out/default";
+
+/// What `celltwin` does with no arguments: load the embedded default scenario and render its
+/// camera views (the closed loop will take over here once it exists).
 fn default_run() -> anyhow::Result<i32> {
     let scenario = celltwin::scenario::Scenario::default_embedded()?;
-    println!("default scenario `{}`: {} cell, {} trials of {}", scenario.spec.name, format!("{:?}", scenario.spec.cell).to_lowercase(), scenario.spec.trials, scenario.spec.frames.join(", "));
+    let s = &scenario.spec;
+    println!("default scenario `{}`: {:?} cell, frame models {}", s.name, s.cell, s.frames.join(", "));
+    render::write_views(&scenario, std::path::Path::new(DEFAULT_OUT))?;
+    println!("camera views written to {DEFAULT_OUT}/");
     Ok(0)
 }
