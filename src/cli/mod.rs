@@ -54,12 +54,18 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
     }
 }
 
-/// What `celltwin` does with no arguments.
+/// Where the default run writes its outputs.
+const DEFAULT_OUT: &str = "out/default";
+
+/// What `celltwin` does with no arguments: run the embedded default scenario's trials in the
+/// closed loop and print the summary.
 fn default_run() -> anyhow::Result<i32> {
     let scenario = celltwin::scenario::Scenario::default_embedded()?;
-    println!("default scenario `{}`: {} cell, {} trials of {}", scenario.spec.name, format!("{:?}", scenario.spec.cell).to_lowercase(), scenario.spec.trials, scenario.spec.frames.join(", "));
-    let out = std::path::Path::new("out");
+    let s = &scenario.spec;
+    println!("default scenario `{}`: {:?} cell, {} trials of {}", s.name, s.cell, s.trials, s.frames.join(", "));
+    let out = std::path::Path::new(DEFAULT_OUT);
     let summary = run::run_scenario(&scenario, Default::default(), out, true)?;
     run::print_table(&summary, out);
+    println!("renders of the failed trials (and a few successes) are in {DEFAULT_OUT}/renders/");
     Ok(if summary.acceptance.met { 0 } else { 1 })
 }

@@ -56,11 +56,6 @@ impl Antialiasing {
     pub fn from_settings(settings: &RenderSettings) -> Antialiasing {
         Antialiasing { msaa: settings.msaa, supersample: settings.supersample }
     }
-
-    /// Coverage samples per output pixel.
-    pub fn samples_per_pixel(&self) -> u32 {
-        self.msaa * self.supersample * self.supersample
-    }
 }
 
 #[repr(C)]
@@ -116,6 +111,9 @@ struct FrameResources {
     instance_buffer: wgpu::Buffer,
     instance_capacity: usize,
     instance_data: Vec<InstanceRaw>,
+    /// Instance indices nearest first (by the camera-frame depth of their origin), so that the
+    /// depth test rejects what lies behind before it is shaded.
+    draw_order: Vec<usize>,
     targets: Vec<Targets>,
 }
 
@@ -140,14 +138,20 @@ impl std::fmt::Debug for Renderer {
     }
 }
 
+/// The backends to search: the one `CELLTWIN_BACKEND` names, else wgpu's `WGPU_BACKEND`, else all.
 fn backends_from_env() -> Result<wgpu::Backends, RenderError> {
     match std::env::var(BACKEND_ENV) {
-        Ok(value) => match value.to_ascii_lowercase().as_str() {
-            "gl" => Ok(wgpu::Backends::GL),
-            "vulkan" => Ok(wgpu::Backends::VULKAN),
-            _ => Err(RenderError::UnknownBackend { value }),
-        },
+        Ok(value) => parse_backend(&value),
         Err(_) => Ok(wgpu::Backends::from_env().unwrap_or(wgpu::Backends::VULKAN | wgpu::Backends::GL)),
+    }
+}
+
+/// The backend a `CELLTWIN_BACKEND` value names.
+fn parse_backend(value: &str) -> Result<wgpu::Backends, RenderError> {
+    match value.to_ascii_lowercase().as_str() {
+        "gl" => Ok(wgpu::Backends::GL),
+        "vulkan" => Ok(wgpu::Backends::VULKAN),
+        _ => Err(RenderError::UnknownBackend { value: value.to_string() }),
     }
 }
 
@@ -266,6 +270,7 @@ impl Renderer {
             instance_buffer: Self::instance_buffer(&device, 0),
             instance_capacity: 0,
             instance_data: Vec::new(),
+            draw_order: Vec::new(),
             targets: Vec::new(),
         };
         Renderer { device, queue, adapter, antialiasing, shade_pipeline, depth_pipeline, downsample, meshes: RwLock::new(Vec::new()), frame: Mutex::new(frame) }
@@ -394,6 +399,10 @@ impl Renderer {
             }
             res.instance_data.push(InstanceRaw { camera_from_model: cols, albedo: inst.albedo as f32 });
         }
+        res.draw_order.clear();
+        res.draw_order.extend(0..res.instance_data.len());
+        let depth_of = |i: usize| res.instance_data[i].camera_from_model[3][2];
+        res.draw_order.sort_by(|&i, &j| depth_of(i).total_cmp(&depth_of(j)).then(i.cmp(&j)));
         if res.instance_data.len() > res.instance_capacity {
             res.instance_capacity = res.instance_data.len().next_power_of_two();
             res.instance_buffer = Self::instance_buffer(&self.device, res.instance_capacity);
@@ -474,8 +483,8 @@ impl Renderer {
         pass.set_pipeline(pipeline);
         pass.set_bind_group(0, &res.view_bind_group, &[]);
         let stride = size_of::<InstanceRaw>() as u64;
-        for (i, inst) in scene.instances.iter().enumerate() {
-            let mesh = &meshes[inst.mesh.0];
+        for &i in &res.draw_order {
+            let mesh = &meshes[scene.instances[i].mesh.0];
             pass.set_vertex_buffer(0, mesh.vertices.slice(..));
             pass.set_vertex_buffer(1, res.instance_buffer.slice(i as u64 * stride..(i as u64 + 1) * stride));
             pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
@@ -617,3 +626,22 @@ fn view_uniform(scene: &Scene, camera: &Camera, gain: f64) -> Result<ViewUniform
     })
 }
 
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn backend_names_parse_and_a_typo_is_an_error_naming_the_variable() {
+        assert_eq!(parse_backend("GL").unwrap(), wgpu::Backends::GL);
+        assert_eq!(parse_backend("vulkan").unwrap(), wgpu::Backends::VULKAN);
+        let e = parse_backend("vulkn").unwrap_err().to_string();
+        assert!(e.contains("CELLTWIN_BACKEND") && e.contains("vulkn"), "{e}");
+    }
+
+    #[test]
+    fn no_adapter_error_names_the_packages_to_install() {
+        let e = RenderError::NoAdapter { backends: "GL".into() }.to_string();
+        assert!(e.contains("libegl-mesa0") && e.contains("mesa-vulkan-drivers"), "{e}");
+    }
+}

@@ -18,6 +18,9 @@ const FRAME_SAGITTA_M: f64 = 2e-5;
 const FRAME_FRICTION: Real = 0.5;
 /// Thickness of the place fixture's plate, m.
 const FIXTURE_THICKNESS_M: f64 = 0.01;
+/// Pallets and frames sleep below this speed (in `length_unit`s per second, i.e. 0.5 mm/s): far
+/// below the slowest belt, so a carried pallet never dozes off, while a stopped one rests.
+const SLEEP_THRESHOLD: Real = 0.005;
 /// Clearance kept between a placed frame and the pocket's walls, m.
 const POCKET_CLEARANCE_M: f64 = 1e-4;
 
@@ -55,9 +58,9 @@ impl PalletBody {
         );
         let rb = RigidBodyBuilder::dynamic()
             .pose(to_pose(&pose))
-            .can_sleep(false)
             .additional_mass_properties(MassProperties::new(Vector::new(0.0, 0.0, (h / 2.0) as Real), m as Real, inertia));
         let body = phys.insert_body(rb);
+        phys.bodies[body].activation_mut().normalized_linear_threshold = SLEEP_THRESHOLD;
         let co = ColliderBuilder::compound(parts).density(0.0).friction(0.8);
         let collider = phys.insert_collider(co, Some(body));
         PalletBody { body, collider, floor_m: floor }
@@ -93,12 +96,14 @@ impl FrameBody {
             Vector::new(i[(0, 1)], i[(1, 1)], i[(2, 1)]),
             Vector::new(i[(0, 2)], i[(1, 2)], i[(2, 2)]),
         );
-        let rb = RigidBodyBuilder::dynamic().pose(to_pose(&pose)).additional_mass_properties(MassProperties::with_inertia_matrix(
+        // CCD: a dropped or flung 1.5 mm plate must not tunnel through what it falls on.
+        let rb = RigidBodyBuilder::dynamic().pose(to_pose(&pose)).ccd_enabled(true).additional_mass_properties(MassProperties::with_inertia_matrix(
             Vector::new(com.x as Real, com.y as Real, com.z as Real),
             mass as Real,
             inertia_glam,
         ));
         let body = phys.insert_body(rb);
+        phys.bodies[body].activation_mut().normalized_linear_threshold = SLEEP_THRESHOLD;
         let co = ColliderBuilder::trimesh(mesh.vertices, mesh.triangles).map_err(|e| err(format!("the collider mesh is invalid: {e}")))?;
         let collider = phys.insert_collider(co.density(0.0).friction(FRAME_FRICTION), Some(body));
         Ok(FrameBody { body, collider, model: index, mass_kg: mass, com_local: com })
@@ -258,4 +263,45 @@ pub(crate) fn build_fixture(phys: &mut PhysicsWorld, spec: &ScenarioFile, body: 
 pub(crate) fn fixture_pose(spec: &ScenarioFile) -> Isometry3<f64> {
     let l = &spec.layout;
     Isometry3::translation(l.place_station_mm[0] * 1e-3, l.place_station_mm[1] * 1e-3, l.fixture_height_mm * 1e-3)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::{ASSETS_DIR, resolve_frame};
+
+    #[test]
+    fn a_ray_over_a_hole_misses_the_frame_collider_and_one_over_material_hits_its_top() {
+        for name in ["frame-a", "frame-b", "frame-c", "frame-d"] {
+            let model = FrameModel::load(&resolve_frame(name, std::path::Path::new(ASSETS_DIR))).unwrap();
+            let mesh = FrameMesh::build(&model).unwrap();
+            let (mass, com, inertia) = mesh.mass_properties(&model);
+            assert!((mass - model.mass_kg()).abs() < 1e-12 && inertia[(2, 2)] > 0.0 && com.z == model.thickness_m / 2.0);
+            let shape = SharedShape::trimesh(mesh.vertices, mesh.triangles).unwrap();
+            let down = |x: f64, y: f64| Ray::new(Vector::new(x as Real, y as Real, 0.01), Vector::new(0.0, 0.0, -1.0));
+            for hole in &model.holes {
+                let c = hole.center();
+                assert!(shape.cast_ray(&Pose::IDENTITY, &down(c.x, c.y), 1.0, false).is_none(), "{name}: a ray through the hole at {c:?} hits");
+            }
+            let (lo, hi) = model.outline.bounding_box();
+            let mut hits = 0;
+            for i in 0..40 {
+                for j in 0..20 {
+                    let p = Point2::new(lo.x + (hi.x - lo.x) * (i as f64 + 0.5) / 40.0, lo.y + (hi.y - lo.y) * (j as f64 + 0.5) / 20.0);
+                    // Skip points within a tessellation chord of an edge.
+                    let edge = model.outline.signed_distance(p).abs().min(model.holes.iter().map(|h| h.signed_distance(p).abs()).fold(f64::MAX, f64::min));
+                    if edge < 1e-4 {
+                        continue;
+                    }
+                    let hit = shape.cast_ray(&Pose::IDENTITY, &down(p.x, p.y), 1.0, false);
+                    assert_eq!(hit.is_some(), model.is_material(p), "{name} at {p:?}");
+                    if let Some(t) = hit {
+                        assert!((0.01 - t as f64 - model.thickness_m).abs() < 1e-6, "{name}: the top face is at the thickness");
+                        hits += 1;
+                    }
+                }
+            }
+            assert!(hits > 300, "{name}: {hits}");
+        }
+    }
 }
