@@ -1,32 +1,60 @@
 //! The closed loop with the real renderer and the real vision: a handful of trials of the default
-//! scenario succeed within the acceptance, their records replay byte for byte, and the vision's
-//! frame angle agrees with the truth projected into the same image.
+//! scenario place their frames within tolerance, the same seed gives the same records byte for
+//! byte, and a frame turned beyond the suction cups' range is classified as such and drawn.
 
 use celltwin::scenario::Scenario;
-use celltwin::trial::{OutcomeClass, Twin, imaging::project_outline};
+use celltwin::trial::{OutcomeClass, PipelineOptions, Twin, overlay};
+
+fn records(twin: &Twin, trials: std::ops::Range<u64>) -> String {
+    trials.map(|i| serde_json::to_string(&twin.run_trial(i).unwrap().record).unwrap() + "\n").collect()
+}
 
 #[test]
-fn debug_angle() {
+fn a_handful_of_trials_place_their_frames_within_tolerance_and_replay_byte_for_byte() {
     let s = Scenario::default_embedded().unwrap();
-    let twin = Twin::new(&s, Default::default()).unwrap();
+    let twin = Twin::new(&s, PipelineOptions::default()).unwrap();
     for i in 0..3 {
         let run = twin.run_trial(i).unwrap();
-        let c = run.capture.as_ref().unwrap();
-        let pts = project_outline(&c.camera, &s.frames[0], &c.frame_pose);
-        // bottom side: points with largest v; fit direction from the two extreme u along bottom.
-        let g = run.record.pipeline.guidance.unwrap();
-        let mut best = (0.0f64, [0.0; 2], [0.0; 2]);
-        for a in &pts { for b in &pts { let d = ((a[0]-b[0]).powi(2)+(a[1]-b[1]).powi(2)).sqrt(); if d > best.0 && (a[1] + b[1]) > 2.0 * g.mark1_px[1] - 60.0 { best = (d, *a, *b); } } }
-        let (a, b) = if best.1[0] < best.2[0] { (best.1, best.2) } else { (best.2, best.1) };
-        let true_theta = (b[1] - a[1]).atan2(b[0] - a[0]).to_degrees();
-        eprintln!("trial {i}: located θ {:.4}, true bottom-side angle {:.4}, mark1 {:?}, outcome {:?}", g.theta_deg, true_theta, g.mark1_px, run.record.outcome.class);
-        let an = celltwin::vision::analyze(&c.image, &Default::default()).unwrap();
-        let [p1, _, _, p4] = an.outline.corners_px;
-        eprintln!("   analyze on the online image: angle {:.4}, p1->p4 {:.4}, p4 {:?}", an.outline.angle_deg, (p4[1]-p1[1]).atan2(p4[0]-p1[0]).to_degrees(), p4);
-        let corner = c.camera.project(&(c.frame_pose * nalgebra::Point3::new(0.14530 / 2.0, -0.0708 / 2.0, 0.0015))).unwrap();
-        eprintln!("   true p4 {corner:?}");
-        let off = &twin.setup.plans[0].offline.outline;
-        eprintln!("   offline outline angle {:.4} corners {:?}", off.angle_deg, off.corners_px);
-        let _ = OutcomeClass::Success;
+        let r = &run.record;
+        let v = r.vision_error.unwrap();
+        eprintln!("trial {i}: {:?}, placed {:?}, vision error {v:?}, cycle {:?} s, wall {:?}", r.outcome, r.truth.placed, r.cycle_s, run.wall);
+        assert_eq!(r.outcome.class, OutcomeClass::Success, "{:?}", r.outcome);
+        assert!(v.x_mm.abs() < 1.0 && v.y_mm.abs() < 1.0 && v.angle_deg.abs() < 0.5, "{v:?}");
+        assert!(r.pipeline.switches_at_pick == Some([true; 4]));
     }
+    let first = records(&twin, 0..3);
+    let again = records(&Twin::new(&s, PipelineOptions::default()).unwrap(), 0..3);
+    assert!(first == again, "the same seed gave different trials.jsonl lines");
+}
+
+#[test]
+fn a_frame_turned_beyond_the_cups_range_is_classified_and_drawn() {
+    let mut s = Scenario::default_embedded().unwrap();
+    // A wide pocket and a misplaced tail of ±25°: the cups adjust by ±15° only.
+    s.spec.pallet.size_mm = [230.0, 180.0, 12.0];
+    s.spec.pallet.pocket_mm = [210.0, 160.0];
+    s.spec.placement.misplaced_fraction = 1.0;
+    s.spec.placement.misplaced_angle_deg = 25.0;
+    s.spec.placement.misplaced_offset_mm = 1.0;
+    let twin = Twin::new(&s, PipelineOptions::default()).unwrap();
+    let mut seen = false;
+    for i in 0..12 {
+        let run = twin.run_trial(i).unwrap();
+        let r = &run.record;
+        let true_yaw = r.truth.frame_at_capture.unwrap().yaw_deg;
+        eprintln!("trial {i}: true yaw {true_yaw:+.2}°, {:?}", r.outcome);
+        if r.outcome.class == OutcomeClass::RotationBeyondAdjustRange {
+            assert!(true_yaw.abs() > 14.0, "classified beyond range at {true_yaw}°");
+            let capture = run.capture.as_ref().unwrap();
+            let drawn = overlay::annotate(capture, r, &twin.setup, &twin.scenario, 0);
+            assert_eq!(drawn.dimensions(), capture.image.dimensions());
+            assert!(drawn.pixels().any(|p| p.0[0] != p.0[1]), "the overlay draws in colour");
+            seen = true;
+            break;
+        }
+        if true_yaw.abs() < 14.0 {
+            assert_ne!(r.outcome.class, OutcomeClass::RotationBeyondAdjustRange);
+        }
+    }
+    assert!(seen, "no trial of a ±25° tail was turned beyond the ±15° range");
 }

@@ -29,13 +29,13 @@ use crate::world::{CameraId, CellIo};
 #[derive(Debug, thiserror::Error)]
 pub enum ControlError {
     /// The offline or online vision failed on an image where it must not.
-    #[error("vision: {0}")]
+    #[error(transparent)]
     Vision(#[from] crate::vision::VisionError),
     /// A calibration could not be computed.
-    #[error("calibration: {0}")]
+    #[error(transparent)]
     Calibration(#[from] crate::calib::CalibError),
     /// The grasp planner refused its input.
-    #[error("grasp plan: {0}")]
+    #[error(transparent)]
     Grasp(#[from] crate::grasp::GraspError),
     /// No hole-free placement of the nozzle square exists on a frame model.
     #[error("frame model {model}: no grasp keeps the nozzles off the holes (least overlap {overlap_mm2:.3} mm²)")]

@@ -24,9 +24,9 @@ pub const PIXEL_CALIBRATION_PHOTOS: usize = 10;
 pub const OFFLINE_PLAY: (f64, f64) = (1e-3, 0.035);
 /// How precisely a technician centres the nozzle's laser spot on the target, σ per axis, mm.
 pub const LASER_ALIGNMENT_SIGMA_MM: f64 = 0.03;
-/// Half the span of the nine target positions around the image centre, mm (x, y): the targets
-/// cover most of the 176 × 132 mm field of view.
-const TARGET_SPAN_MM: [f64; 2] = [65.0, 45.0];
+/// Spacing of the nine target positions' grid around the image centre, mm (x, y): with their
+/// jitter the 20 mm targets cover most of the 176 × 132 mm field of view and stay inside it.
+const TARGET_SPAN_MM: [f64; 2] = [55.0, 40.0];
 
 /// A random pose of a frame on the offline stand.
 pub fn offline_pose(rng: &mut ChaCha8Rng) -> (f64, f64, f64) {
@@ -90,7 +90,7 @@ pub fn nine_point_calibration(scenario: &Scenario, imaging: &Imaging, rng: &mut 
         world.port().move_gantry(photo)?;
         settle(&mut world)?;
         let image = imaging.target_photo(scenario, target, &world.truth().tcp, rng)?;
-        let measured = analyze(&image, &OfflineParams::default()).map_err(ControlError::from)?;
+        let measured = analyze(&image, &OfflineParams::default()).map_err(|e| TrialError::Calibration { station: i, reason: e.to_string() })?;
         let jog = [0, 1].map(|k| target_mm[k] + align.sample(rng));
         world.port().move_gantry(GantryTarget { x_m: jog[0] * 1e-3, y_m: jog[1] * 1e-3, z_m: 0.0, r_rad: 0.0 })?;
         settle(&mut world)?;

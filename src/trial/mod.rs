@@ -40,17 +40,25 @@ const SETUP_STREAM: u64 = 1 << 41;
 #[derive(Debug, thiserror::Error)]
 pub enum TrialError {
     /// The world refused a command or a model.
-    #[error("world: {0}")]
+    #[error(transparent)]
     World(#[from] WorldError),
     /// The renderer failed.
-    #[error("render: {0}")]
+    #[error(transparent)]
     Render(#[from] crate::render::RenderError),
     /// The pipeline failed where it must not (calibration, changeover).
-    #[error("pipeline: {0}")]
+    #[error(transparent)]
     Control(#[from] ControlError),
     /// A built-in model did not parse.
-    #[error("{0}")]
+    #[error(transparent)]
     Input(#[from] crate::scenario::InputError),
+    /// A calibration photo could not be measured.
+    #[error("nine-point calibration, target {station}: {reason}")]
+    Calibration {
+        /// Which target (0–8).
+        station: usize,
+        /// What the vision said.
+        reason: String,
+    },
     /// The simulation did not reach a state it waited for.
     #[error("stuck: {what}")]
     Stuck {
@@ -124,18 +132,28 @@ impl Twin {
         (index % self.scenario.frames.len() as u64) as usize
     }
 
-    /// Run trial `index`: one loading cycle in a fresh world, scored against the truth.
+    /// Run trial `index`: one loading cycle in a fresh world (its pallet at the loading station
+    /// when the cell resets), scored against the truth.
     pub fn run_trial(&self, index: u64) -> Result<TrialRun, TrialError> {
         let started = Instant::now();
         let model = self.model_of(index);
         let mut world = World::for_trial(&self.scenario, index)?;
-        // The cell resets with the trial's pallet at the loading station against the stopper.
         world.add_pallet(0.0, Some(model))?;
+        let mut run = self.run_cycle(&mut world, index, model)?;
+        run.wall.total_s = started.elapsed().as_secs_f64();
+        Ok(run)
+    }
+
+    /// Run one loading cycle for a frame of model `model` in `world` (whose pallets the caller
+    /// placed; the first frame in the world is the one scored) and score it. `index` seeds the
+    /// sensor noise.
+    pub fn run_cycle(&self, world: &mut World, index: u64, model: usize) -> Result<TrialRun, TrialError> {
+        let started = Instant::now();
         let observation = world.port().observe();
         let mut cell = TrialCell {
             observation,
             frame_at_pick: None,
-            world: &mut world,
+            world,
             twin: self,
             thickness_m: self.scenario.frames[model].thickness_m,
             rng: stream(self.scenario.spec.seed ^ SENSOR_STREAM, index),
@@ -149,7 +167,7 @@ impl Twin {
         let mut physics_s = 0.0;
         while !cycle.is_done() {
             cycle.step(&mut cell)?;
-            if cell.world.time_s() > CYCLE_LIMIT_S {
+            if cell.world.time_s() - observation.time_s > CYCLE_LIMIT_S {
                 return Err(TrialError::Stuck { what: format!("trial {index}: the cycle did not end within {CYCLE_LIMIT_S} s") });
             }
             let t = Instant::now();
@@ -158,7 +176,7 @@ impl Twin {
         }
         let (capture, render_s, frame_at_pick) = (cell.capture.take(), cell.render_s, cell.frame_at_pick);
         let report = cycle.into_report();
-        let truth = world.truth();
+        let truth = cell.world.truth();
         let frame = truth.frames.first().ok_or_else(|| TrialError::Stuck { what: "the trial's frame is missing".into() })?;
         let placed = frame.placed.map(|p| pose_mm(&p));
         let record = TrialRecord {
