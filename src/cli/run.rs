@@ -41,6 +41,10 @@ pub struct RunArgs {
     /// TCP compensation: `vector` (rigid body) or `paper` (eqs. 16-17 with the sign rule).
     #[arg(long, value_enum, default_value = "vector")]
     pub compensation: CompensationArg,
+    /// Also run the stability experiment (seed 000 Table 7) with this many offline photos per
+    /// frame model, written to DIR/stability.json.
+    #[arg(long, default_value_t = 0)]
+    pub stability: usize,
 }
 
 /// `--locate` values.
@@ -90,7 +94,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<i32> {
     if let Some(seed) = args.seed {
         scenario.spec.seed = seed;
     }
-    let summary = run_scenario(&scenario, args.options(), &args.out, !args.json)?;
+    let summary = run_scenario(&scenario, args.options(), &args.out, !args.json, args.stability)?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&summary)?);
     } else {
@@ -100,13 +104,21 @@ pub fn run(args: &RunArgs) -> anyhow::Result<i32> {
 }
 
 /// Run every trial of `scenario`, writing the outputs under `out`.
-pub fn run_scenario(scenario: &Scenario, options: PipelineOptions, out: &Path, progress: bool) -> anyhow::Result<Summary> {
+/// With `stability > 0`, the stability experiment (Table 7) runs too.
+pub fn run_scenario(scenario: &Scenario, options: PipelineOptions, out: &Path, progress: bool, stability: usize) -> anyhow::Result<Summary> {
     let started = Instant::now();
     let renders = out.join("renders");
     fs::create_dir_all(&renders).with_context(|| format!("cannot create {}", renders.display()))?;
     let twin = Twin::new(scenario, options)?;
     let setup_wall_s = started.elapsed().as_secs_f64();
     fs::write(out.join("setup.json"), serde_json::to_string_pretty(&twin.setup_report())?).with_context(|| format!("cannot write {}", out.join("setup.json").display()))?;
+    if stability > 0 {
+        let rows = twin.offline_stability(stability)?;
+        for r in &rows {
+            eprintln!("stability {}: mark point ({:.1}, {:.1}) px, edge point ({:.1}, {:.1}) px, d_offline {:.2} px", r.model, r.grip_px[0], r.grip_px[1], r.p4_px[0], r.p4_px[1], r.d_offline_px);
+        }
+        fs::write(out.join("stability.json"), serde_json::to_string_pretty(&rows)?).with_context(|| format!("cannot write {}", out.join("stability.json").display()))?;
+    }
     let jsonl_path = out.join("trials.jsonl");
     let mut jsonl = BufWriter::new(File::create(&jsonl_path).with_context(|| format!("cannot create {}", jsonl_path.display()))?);
     let (mut records, mut walls) = (Vec::new(), Vec::new());

@@ -102,3 +102,34 @@ pub fn nine_point_calibration(scenario: &Scenario, imaging: &Imaging, rng: &mut 
     let fit = fit_nine_point(&pairs, &OutlierRule::default()).map_err(ControlError::from)?;
     Ok(NinePointRun { stations, fit })
 }
+
+/// One row of the stability experiment (Table 7): a plan made from one offline photo.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StabilityRow {
+    /// Frame model.
+    pub model: String,
+    /// The grasp point O_j (the mark point), offline px.
+    pub grip_px: [f64; 2],
+    /// The edge point p4, offline px.
+    pub p4_px: [f64; 2],
+    /// d_offline (eq. 12), px.
+    pub d_offline_px: f64,
+}
+
+/// Seed 000 §5.3.1 (Table 7): `photos` offline photos of every frame model at random poses on the
+/// stand, each measured and planned by the pipeline; d_offline should not depend on the pose.
+pub fn offline_stability(scenario: &Scenario, imaging: &Imaging, d_p_mm_per_px: f64, online_mm_per_px: f64, photos: usize, rng: &mut ChaCha8Rng) -> Result<Vec<StabilityRow>, TrialError> {
+    let mut rows = Vec::with_capacity(photos * scenario.frames.len());
+    for (k, model) in scenario.frames.iter().enumerate() {
+        for _ in 0..photos {
+            let (dx, dy, _) = offline_pose(rng);
+            // Table 7's four placements lie across the field of view.
+            let pose = (dx * 10.0, dy * 10.0, rng.random_range(-0.05..=0.05));
+            let photo = imaging.offline_photo(scenario, k, pose, rng)?;
+            let plan = control::plan_frame(&model.name, model.thickness_m * 1e3, &photo, d_p_mm_per_px, online_mm_per_px, &scenario.spec.suction, crate::grasp::SearchMode::MaxClearance)?;
+            let s = plan.summary(d_p_mm_per_px);
+            rows.push(StabilityRow { model: s.model, grip_px: s.grip_px, p4_px: s.p4_px, d_offline_px: s.d_offline_px });
+        }
+    }
+    Ok(rows)
+}

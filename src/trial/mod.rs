@@ -122,6 +122,13 @@ impl Twin {
         Ok(Twin { scenario: scenario.clone(), imaging, calibrations: Calibrations { pixel, nine_point }, setup })
     }
 
+    /// Table 7: `photos` offline photos of every frame model at random poses, each planned.
+    pub fn offline_stability(&self, photos: usize) -> Result<Vec<calibrate::StabilityRow>, TrialError> {
+        let mut rng = stream(self.scenario.spec.seed, SETUP_STREAM + 1);
+        let [d_x, d_y] = self.setup.map.mm_per_px().map(f64::abs);
+        calibrate::offline_stability(&self.scenario, &self.imaging, self.setup.d_p_mm_per_px, (d_x + d_y) / 2.0, photos, &mut rng)
+    }
+
     /// The plans' summaries (Table 7's quantities).
     pub fn plan_summaries(&self) -> Vec<FramePlanSummary> {
         self.setup.plans.iter().map(|p| p.summary(self.setup.d_p_mm_per_px)).collect()
