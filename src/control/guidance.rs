@@ -104,10 +104,10 @@ mod tests {
 
     #[test]
     fn eq12_13_give_the_distance_and_angle_of_the_grasp_point_to_p4() {
-        // Table 7, frame 1, first row: O_j (1271, 875.5), p4 (2023, 1263) -> 845.9 px (the paper
-        // prints 845.52), ϑ = atan(387.5 / 752).
+        // Table 7, frame 1, first row: O_j (1271, 875.5), p4 (2023, 1263): √(752² + 387.5²) =
+        // 845.967 px (the paper prints 845.52 from the same coordinates), ϑ = atan(387.5 / 752).
         let (d, t) = offline_mark([1271.0, 875.5], [2023.0, 1263.0], 0.0);
-        assert!((d - 845.937).abs() < 1e-3, "{d}");
+        assert!((d - 845.967_050).abs() < 1e-5, "{d}");
         assert!((t - (387.5f64 / 752.0).atan().to_degrees()).abs() < 1e-12);
         let (_, t2) = offline_mark([1271.0, 875.5], [2023.0, 1263.0], 2.0);
         assert!((t2 - (t - 2.0)).abs() < 1e-12);
