@@ -1,4 +1,4 @@
-//! Closed-loop trials per second: the 4 × 50 grasping scenario's trials (fresh world, one online
+//! Closed-loop trials per second: the 4 × 50 grasping scenario's trials (`grasping-4x50-fast`, no MSAA) (fresh world, one online
 //! render, the locate, the cycle's physics) with the renderer, meshes, calibrations and plans
 //! built once. Criterion's element throughput is trials per second; the bench also prints the
 //! mean wall-clock split by stage.
@@ -10,14 +10,14 @@ use celltwin::trial::{PipelineOptions, Twin};
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 
 fn bench(c: &mut Criterion) {
-    let scenario = Scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/grasping-4x50.toml")).unwrap();
+    let scenario = Scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/grasping-4x50-fast.toml")).unwrap();
     let twin = Twin::new(&scenario, PipelineOptions::default()).unwrap();
     let mut group = c.benchmark_group("trial");
     group.sample_size(10).throughput(Throughput::Elements(4));
     let mut next = 0u64;
     let mut split = [0.0f64; 5];
     let mut runs = 0.0;
-    group.bench_function("grasping_4x50_four_trials", |b| {
+    group.bench_function("grasping_4x50_fast_four_trials", |b| {
         b.iter(|| {
             for _ in 0..4 {
                 let w = twin.run_trial(next % 200).unwrap().wall;
