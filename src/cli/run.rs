@@ -165,6 +165,9 @@ pub fn print_table(s: &Summary, out: &Path) {
     row("vision error y", "mm", s.vision_error_mm.y);
     row("vision error angle", "deg", s.vision_error_deg);
     row("cycle time", "s (simulated)", s.cycle_time_s);
+    for (model, g) in &s.groups {
+        println!("  {model}: {}/{} placed in tolerance; max error x {:+.3} mm, y {:+.3} mm, angle {:+.3}°", g.successes, g.trials, g.max_error_x_mm, g.max_error_y_mm, g.max_error_deg);
+    }
     for (class, n) in &s.failures {
         println!("  failures: {class}: {n}");
     }

@@ -99,6 +99,8 @@ pub struct Summary {
     pub cycle_time_s: Option<Stats>,
     /// Failures by class.
     pub failures: BTreeMap<String, usize>,
+    /// Per frame model (seed 000 Table 10's groups).
+    pub groups: BTreeMap<String, GroupSummary>,
     /// Wall-clock of the whole run (setup included), s.
     pub wall_s: f64,
     /// Wall-clock of the setup (renderer, calibrations, changeover plans), s.
@@ -107,6 +109,25 @@ pub struct Summary {
     pub wall_per_trial: WallSplit,
     /// Whether the acceptance thresholds are met, and if not, why.
     pub acceptance: AcceptanceResult,
+}
+
+/// One frame model's trials (a group of Table 10).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct GroupSummary {
+    /// Trials.
+    pub trials: usize,
+    /// Successes.
+    pub successes: usize,
+    /// Signed place error of largest magnitude in x over the placed frames, mm.
+    pub max_error_x_mm: f64,
+    /// ... in y, mm.
+    pub max_error_y_mm: f64,
+    /// ... in angle, degrees.
+    pub max_error_deg: f64,
+}
+
+fn signed_max(current: f64, value: f64) -> f64 {
+    if value.abs() > current.abs() { value } else { current }
 }
 
 /// The acceptance verdict.
@@ -129,6 +150,17 @@ pub fn summarise(scenario: &str, records: &[TrialRecord], walls: &[StageTimes], 
     let mut failures = BTreeMap::new();
     for r in records.iter().filter(|r| r.outcome.class != OutcomeClass::Success) {
         *failures.entry(r.outcome.class.name().to_string()).or_insert(0) += 1;
+    }
+    let mut groups: BTreeMap<String, GroupSummary> = BTreeMap::new();
+    for r in records {
+        let g = groups.entry(r.model.clone()).or_default();
+        g.trials += 1;
+        g.successes += usize::from(r.outcome.class == OutcomeClass::Success);
+        if let Some(p) = r.truth.placed {
+            g.max_error_x_mm = signed_max(g.max_error_x_mm, p.x_mm);
+            g.max_error_y_mm = signed_max(g.max_error_y_mm, p.y_mm);
+            g.max_error_deg = signed_max(g.max_error_deg, p.yaw_deg);
+        }
     }
     let n = walls.len().max(1) as f64;
     let sum = walls.iter().fold(StageTimes::default(), |a, w| StageTimes {
@@ -164,6 +196,7 @@ pub fn summarise(scenario: &str, records: &[TrialRecord], walls: &[StageTimes], 
         vision_error_deg: Stats::of_any(&vision.iter().map(|v| v.angle_deg).collect::<Vec<_>>()),
         cycle_time_s: Stats::of_any(&cycles),
         failures,
+        groups,
         wall_s,
         setup_wall_s,
         wall_per_trial: WallSplit { mean_per_trial, trials_per_s },
