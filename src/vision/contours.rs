@@ -3,7 +3,6 @@
 //! the centre of the top-left pixel, u right, v down.
 
 use image::GrayImage;
-use imageproc::contours::BorderType;
 
 use super::PointPx;
 
@@ -25,16 +24,98 @@ impl Contour {
     }
 }
 
-/// All borders of the non-zero regions of a binary image, with their hierarchy.
+/// All borders of the non-zero regions of a binary image, with their hierarchy (Suzuki–Abe
+/// border following, the same algorithm and output order as `imageproc::contours::find_contours`,
+/// on a zero-padded copy so the inner loops need no bounds checks; pixels outside the image are
+/// background).
 pub fn find_contours(binary: &GrayImage) -> Vec<Contour> {
-    imageproc::contours::find_contours::<i32>(binary)
-        .into_iter()
-        .map(|c| Contour {
-            points: c.points.iter().map(|p| [p.x, p.y]).collect(),
-            is_hole: c.border_type == BorderType::Hole,
-            parent: c.parent,
-        })
-        .collect()
+    let (w, h) = (binary.width() as usize, binary.height() as usize);
+    let stride = w + 2;
+    let mut f = vec![0i32; stride * (h + 2)];
+    for (y, row) in binary.as_raw().chunks_exact(w.max(1)).enumerate().take(h) {
+        for (dst, &p) in f[(y + 1) * stride + 1..(y + 1) * stride + 1 + w].iter_mut().zip(row) {
+            *dst = (p != 0) as i32;
+        }
+    }
+    // Neighbour offsets clockwise on screen, starting west: w, nw, n, ne, e, se, s, sw.
+    let s = stride as isize;
+    let dirs: [isize; 8] = [-1, -s - 1, -s, -s + 1, 1, s + 1, s, s - 1];
+    const EAST: usize = 4;
+    let direction_of = |from: usize, to: usize| dirs.iter().position(|&d| d == to as isize - from as isize).expect("8-neighbour");
+    let point = |i: usize| [(i % stride) as i32 - 1, (i / stride) as i32 - 1];
+    let mut contours: Vec<Contour> = Vec::new();
+    let mut nbd = 1i32;
+    for y in 1..=h {
+        let mut lnbd = 1i32;
+        for i in y * stride + 1..y * stride + 1 + w {
+            let v = f[i];
+            if v == 0 {
+                continue;
+            }
+            let start = if v == 1 && f[i - 1] == 0 {
+                Some((i - 1, false))
+            } else if v > 0 && f[i + 1] == 0 && i % stride != w {
+                if v > 1 {
+                    lnbd = v;
+                }
+                Some((i + 1, true))
+            } else {
+                None
+            };
+            if let Some((adjacent, is_hole)) = start {
+                nbd += 1;
+                let parent = if lnbd > 1 {
+                    let index = (lnbd - 2) as usize;
+                    if is_hole != contours[index].is_hole { Some(index) } else { contours[index].parent }
+                } else {
+                    None
+                };
+                let mut points = Vec::new();
+                let d0 = direction_of(i, adjacent);
+                let first = (0..8).map(|k| (d0 + k) % 8).map(|d| (i as isize + dirs[d]) as usize).find(|&j| f[j] != 0);
+                match first {
+                    Some(pos1) => {
+                        let (mut pos2, mut pos3) = (pos1, i);
+                        loop {
+                            points.push(point(pos3));
+                            let back = direction_of(pos3, pos2);
+                            let mut east_examined = false;
+                            let mut pos4 = pos2;
+                            for k in 1..=8 {
+                                let d = (back + 8 - k) % 8;
+                                let j = (pos3 as isize + dirs[d]) as usize;
+                                if f[j] != 0 {
+                                    pos4 = j;
+                                    break;
+                                }
+                                east_examined |= d == EAST;
+                            }
+                            let last_column = pos3 % stride == w;
+                            if east_examined || last_column {
+                                f[pos3] = -nbd;
+                            } else if f[pos3] == 1 {
+                                f[pos3] = nbd;
+                            }
+                            if pos4 == i && pos3 == pos1 {
+                                break;
+                            }
+                            pos2 = pos3;
+                            pos3 = pos4;
+                        }
+                    }
+                    None => {
+                        points.push(point(i));
+                        f[i] = -nbd;
+                    }
+                }
+                contours.push(Contour { points, is_hole, parent });
+            }
+            if f[i] != 1 {
+                lnbd = f[i].abs();
+            }
+        }
+    }
+    contours
 }
 
 /// Signed area of a closed polygon (shoelace), px²; positive when the vertices run clockwise on
@@ -172,6 +253,34 @@ mod tests {
         let cs = find_contours(&img);
         assert_eq!(cs.len(), 2);
         assert!(!cs[0].is_hole && cs[1].is_hole && cs[1].parent == Some(0));
+        // A region filling the whole image still has its outer border (imageproc misses it).
+        let full = find_contours(&GrayImage::from_pixel(6, 4, image::Luma([255])));
+        assert_eq!(full.len(), 1);
+        assert_eq!(full[0].points.len(), 2 * (6 + 4) - 4);
+    }
+
+    #[test]
+    fn contours_match_imageproc_on_random_images() {
+        use imageproc::contours::BorderType;
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(17);
+        for case in 0..200 {
+            // imageproc starts no outer border in column 0, so regions keep off the image border.
+            let (w, h) = (rng.random_range(1..40u32), rng.random_range(1..40u32));
+            let density = rng.random_range(0.2..0.8);
+            let img = GrayImage::from_fn(w, h, |x, y| {
+                let border = x == 0 || y == 0 || x + 1 == w || y + 1 == h;
+                image::Luma([if !border && rng.random_bool(density) { 255 } else { 0 }])
+            });
+            let ours = find_contours(&img);
+            let reference = imageproc::contours::find_contours::<i32>(&img);
+            assert_eq!(ours.len(), reference.len(), "case {case}");
+            for (a, b) in ours.iter().zip(&reference) {
+                assert_eq!(a.is_hole, b.border_type == BorderType::Hole, "case {case}");
+                assert_eq!(a.parent, b.parent, "case {case}");
+                assert_eq!(a.points, b.points.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>(), "case {case}");
+            }
+        }
     }
 
     #[test]

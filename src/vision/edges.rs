@@ -47,6 +47,36 @@ pub struct EdgeMap {
 /// Canny edges with sub-pixel points. Errors on thresholds that are negative, non-finite or
 /// `low > high`, and on a bad `sigma`.
 pub fn canny(img: &GrayImage, params: &CannyParams) -> Result<EdgeMap, VisionError> {
+    let (mask, gradients) = canny_with_gradients(img, params)?;
+    let (gx, gy, magnitude2) = gradients;
+    let w = img.width() as usize;
+    let magnitude = |i: usize| (magnitude2[i] as f64).sqrt();
+    let mut points = Vec::new();
+    for (i, _) in mask.as_raw().iter().enumerate().filter(|(_, m)| **m != 0) {
+        let (dx, dy) = (gx[i] as f64 / 8.0, gy[i] as f64 / 8.0);
+        let (x, y) = ((i % w) as f64, (i / w) as f64);
+        // Parabola through the magnitudes across the edge, along the quantised neighbour
+        // direction used in the suppression.
+        let (sx, sy) = quantised_direction(dx, dy);
+        let step = sy as isize * w as isize + sx as isize;
+        let (a, m, b) = (magnitude((i as isize - step) as usize), magnitude(i), magnitude((i as isize + step) as usize));
+        let curvature = a - 2.0 * m + b;
+        let t = if curvature < 0.0 { 0.5 * (a - b) / curvature } else { 0.0 };
+        points.push(EdgePoint { position: [x + t * sx, y + t * sy], gradient: [dx, dy] });
+    }
+    Ok(EdgeMap { mask, points })
+}
+
+/// Canny edge mask only (255 on edge pixels), without the sub-pixel points.
+pub fn canny_mask(img: &GrayImage, params: &CannyParams) -> Result<GrayImage, VisionError> {
+    Ok(canny_with_gradients(img, params)?.0)
+}
+
+/// Sobel gradients (du, dv) and their squared magnitudes, in Sobel units (8 × grey levels / px).
+type Gradients = (Vec<i16>, Vec<i16>, Vec<i32>);
+
+/// The edge mask and the gradients it came from.
+fn canny_with_gradients(img: &GrayImage, params: &CannyParams) -> Result<(GrayImage, Gradients), VisionError> {
     let CannyParams { sigma, low, high } = *params;
     if !(low >= 0.0 && high >= low && high.is_finite()) {
         return Err(VisionError::BadParameter {
@@ -58,34 +88,24 @@ pub fn canny(img: &GrayImage, params: &CannyParams) -> Result<EdgeMap, VisionErr
     let smoothed = if sigma > 0.0 { preprocess::gaussian_blur(img, sigma)? } else { img.clone() };
     let (w, h) = (img.width() as usize, img.height() as usize);
     let (gx, gy) = sobel(&smoothed);
-    let magnitude: Vec<f32> = gx.iter().zip(&gy).map(|(&x, &y)| (x as f32).hypot(y as f32) / 8.0).collect();
+    // Squared magnitudes compare like magnitudes, without a square root per pixel.
+    let magnitude2: Vec<i32> = gx.iter().zip(&gy).map(|(&x, &y)| x as i32 * x as i32 + y as i32 * y as i32).collect();
+    let squared = |t: f64| ((t * 8.0) * (t * 8.0)).min(i32::MAX as f64) as i32;
+    let (low2, high2) = (squared(low).max(1), squared(high).max(1));
     // Non-maximum suppression along the gradient direction quantised to 4 sectors.
     let mut candidate = vec![0u8; w * h]; // 0 none, 1 weak, 2 strong
-    let mut offsets = vec![0f32; w * h];
-    let (low, high) = (low as f32, high as f32);
-    let tan22 = 0.414_213_57f32;
     for y in 1..h.saturating_sub(1) {
         for x in 1..w - 1 {
             let i = y * w + x;
-            let m = magnitude[i];
-            if m < low || m == 0.0 {
+            let m = magnitude2[i];
+            if m < low2 {
                 continue;
             }
-            let (dx, dy) = (gx[i] as f32, gy[i] as f32);
-            let step: isize = if dy.abs() <= tan22 * dx.abs() {
-                1
-            } else if dx.abs() <= tan22 * dy.abs() {
-                w as isize
-            } else if (dx > 0.0) == (dy > 0.0) {
-                w as isize + 1
-            } else {
-                w as isize - 1
-            };
-            let (a, b) = (magnitude[(i as isize - step) as usize], magnitude[(i as isize + step) as usize]);
+            let (sx, sy) = quantised_direction(gx[i] as f64, gy[i] as f64);
+            let step = sy as isize * w as isize + sx as isize;
+            let (a, b) = (magnitude2[(i as isize - step) as usize], magnitude2[(i as isize + step) as usize]);
             if m > a && m >= b {
-                candidate[i] = if m >= high { 2 } else { 1 };
-                let curvature = a - 2.0 * m + b;
-                offsets[i] = if curvature < 0.0 { 0.5 * (a - b) / curvature } else { 0.0 };
+                candidate[i] = if m >= high2 { 2 } else { 1 };
             }
         }
     }
@@ -111,20 +131,8 @@ pub fn canny(img: &GrayImage, params: &CannyParams) -> Result<EdgeMap, VisionErr
             }
         }
     }
-    let mut points = Vec::new();
-    for (i, &m) in mask.iter().enumerate() {
-        if m == 0 {
-            continue;
-        }
-        let (dx, dy) = (gx[i] as f64 / 8.0, gy[i] as f64 / 8.0);
-        let (x, y) = ((i % w) as f64, (i / w) as f64);
-        // The offset is along the quantised neighbour direction used in the suppression.
-        let (sx, sy) = quantised_direction(dx, dy);
-        let t = offsets[i] as f64;
-        points.push(EdgePoint { position: [x + t * sx, y + t * sy], gradient: [dx, dy] });
-    }
     let mask = GrayImage::from_raw(w as u32, h as u32, mask).expect("buffer size matches");
-    Ok(EdgeMap { mask, points })
+    Ok((mask, (gx, gy, magnitude2)))
 }
 
 /// Neighbour step (du, dv) of the sector that contains the gradient direction.

@@ -129,10 +129,13 @@ pub struct Location {
     pub points_in_view: usize,
 }
 
-/// Distances to the nearest edge pixel (chamfer 3-4, in thirds of a pixel, capped).
+/// Distances to the nearest edge pixel (chamfer 3-4, in thirds of a pixel, capped), stored with a
+/// one-pixel border so the two raster passes need no bounds checks.
 struct DistanceMap {
     width: usize,
     height: usize,
+    /// Row stride of `thirds` (width + 2).
+    stride: usize,
     thirds: Vec<u16>,
 }
 
@@ -140,34 +143,46 @@ impl DistanceMap {
     const CAP: u16 = 3 * 16;
 
     fn new(mask: &[bool], width: usize, height: usize) -> Self {
-        let mut d: Vec<u16> = mask.iter().map(|&m| if m { 0 } else { Self::CAP }).collect();
-        for y in 0..height {
-            for x in 0..width {
-                let i = y * width + x;
-                let mut v = d[i];
-                if x > 0 { v = v.min(d[i - 1] + 3); }
-                if y > 0 {
-                    v = v.min(d[i - width] + 3);
-                    if x > 0 { v = v.min(d[i - width - 1] + 4); }
-                    if x + 1 < width { v = v.min(d[i - width + 1] + 4); }
+        let stride = width + 2;
+        let mut d = vec![Self::CAP; stride * (height + 2)];
+        for (y, row) in mask.chunks_exact(width).enumerate() {
+            for (x, &m) in row.iter().enumerate() {
+                if m {
+                    d[(y + 1) * stride + x + 1] = 0;
                 }
-                d[i] = v.min(Self::CAP);
             }
         }
-        for y in (0..height).rev() {
-            for x in (0..width).rev() {
-                let i = y * width + x;
-                let mut v = d[i];
-                if x + 1 < width { v = v.min(d[i + 1] + 3); }
-                if y + 1 < height {
-                    v = v.min(d[i + width] + 3);
-                    if x + 1 < width { v = v.min(d[i + width + 1] + 4); }
-                    if x > 0 { v = v.min(d[i + width - 1] + 4); }
-                }
-                d[i] = v;
+        // Each raster pass takes the neighbours in the finished row first (a data-parallel
+        // loop), then runs along the row for the neighbour in the same row.
+        for y in 1..=height {
+            let (done, rest) = d.split_at_mut(y * stride);
+            let above = &done[(y - 1) * stride..];
+            let row = &mut rest[..stride];
+            for x in 1..=width {
+                row[x] = row[x].min(above[x] + 3).min(above[x - 1] + 4).min(above[x + 1] + 4);
+            }
+            for x in 1..=width {
+                row[x] = row[x].min(row[x - 1] + 3).min(Self::CAP);
             }
         }
-        Self { width, height, thirds: d }
+        for y in (1..=height).rev() {
+            let (head, done) = d.split_at_mut((y + 1) * stride);
+            let below = &done[..stride];
+            let row = &mut head[y * stride..];
+            for x in 1..=width {
+                row[x] = row[x].min(below[x] + 3).min(below[x - 1] + 4).min(below[x + 1] + 4);
+            }
+            for x in (1..=width).rev() {
+                row[x] = row[x].min(row[x + 1] + 3);
+            }
+        }
+        Self { width, height, stride, thirds: d }
+    }
+
+    /// Distance at pixel (x, y) in thirds of a pixel, `None` outside the map.
+    #[inline]
+    fn at_pixel(&self, x: i32, y: i32) -> Option<u16> {
+        ((x as u32) < self.width as u32 && (y as u32) < self.height as u32).then(|| self.thirds[(y as usize + 1) * self.stride + x as usize + 1])
     }
 
     /// Half-resolution map of the same edges (an edge anywhere in a 2×2 block).
@@ -185,10 +200,8 @@ impl DistanceMap {
     }
 
     /// Distance in thirds of a pixel at the rounded position, `None` outside the map.
-    #[inline]
     fn at(&self, u: f64, v: f64) -> Option<u16> {
-        let (x, y) = ((u + 0.5).floor(), (v + 0.5).floor());
-        (x >= 0.0 && y >= 0.0 && (x as usize) < self.width && (y as usize) < self.height).then(|| self.thirds[y as usize * self.width + x as usize])
+        self.at_pixel((u + 0.5).floor() as i32, (v + 0.5).floor() as i32)
     }
 }
 
@@ -208,11 +221,9 @@ struct Candidate {
 fn chamfer_cost(map: &DistanceMap, offsets: &[[i32; 2]], x: i32, y: i32, min_in_view: usize, cap: u16, bound_mean: f64) -> Option<f64> {
     let (mut sum, mut n) = (0u32, 0usize);
     let limit = (bound_mean * offsets.len() as f64) as u32;
-    let (w, h) = (map.width as u32, map.height as u32);
     for q in offsets {
-        let (px, py) = ((x + q[0]) as u32, (y + q[1]) as u32);
-        if px < w && py < h {
-            sum += map.thirds[py as usize * map.width + px as usize].min(cap) as u32;
+        if let Some(d) = map.at_pixel(x + q[0], y + q[1]) {
+            sum += d.min(cap) as u32;
             n += 1;
             if sum > limit {
                 return None;
@@ -243,9 +254,9 @@ pub fn locate(img: &GrayImage, template: &Template, params: &LocateParams) -> Re
         return Err(VisionError::BadParameter { name: "angle_range_deg", value: params.angle_range_deg.to_string(), expected: "0..=180" });
     }
     let not_found = |score: f64, reason: String| VisionError::NotFound { score, min_score: params.min_score, reason };
-    let edge_map = edges::canny(img, &params.canny)?;
+    let edge_mask = edges::canny_mask(img, &params.canny)?;
     let (w, h) = (img.width() as usize, img.height() as usize);
-    let mut masks = vec![(edge_map.mask.as_raw().iter().map(|&m| m != 0).collect::<Vec<bool>>(), w, h)];
+    let mut masks = vec![(edge_mask.as_raw().iter().map(|&m| m != 0).collect::<Vec<bool>>(), w, h)];
     const LEVELS: usize = 5;
     for _ in 1..LEVELS {
         let (m, lw, lh) = masks.last().expect("level 0");
