@@ -224,75 +224,143 @@ impl StructuringElement {
     }
 }
 
-/// Binary dilation (max filter); pixels outside the image count as background.
+/// Binary dilation (non-zero input pixels are foreground; output 0/255); pixels outside the
+/// image count as background.
 pub fn dilate(img: &GrayImage, element: StructuringElement) -> Result<GrayImage, VisionError> {
-    rank_filter::<true>(img, element)
+    let half_widths = element.row_half_widths()?;
+    Ok(BitImage::pack(img).dilated(&half_widths).unpack())
 }
 
-/// Binary erosion (min filter); pixels outside the image count as foreground, so regions touching
-/// the border do not shrink away from it.
+/// Binary erosion (non-zero input pixels are foreground; output 0/255); pixels outside the image
+/// count as foreground, so regions touching the border do not shrink away from it.
 pub fn erode(img: &GrayImage, element: StructuringElement) -> Result<GrayImage, VisionError> {
-    rank_filter::<false>(img, element)
+    let half_widths = element.row_half_widths()?;
+    Ok(BitImage::pack(img).eroded(&half_widths).unpack())
 }
 
 /// Opening: erosion then dilation (removes foreground specks smaller than the element).
 pub fn open(img: &GrayImage, element: StructuringElement) -> Result<GrayImage, VisionError> {
-    dilate(&erode(img, element)?, element)
+    let half_widths = element.row_half_widths()?;
+    Ok(BitImage::pack(img).eroded(&half_widths).dilated(&half_widths).unpack())
 }
 
 /// Closing: dilation then erosion (fills background gaps smaller than the element).
 pub fn close(img: &GrayImage, element: StructuringElement) -> Result<GrayImage, VisionError> {
-    erode(&dilate(img, element)?, element)
+    let half_widths = element.row_half_widths()?;
+    Ok(BitImage::pack(img).dilated(&half_widths).eroded(&half_widths).unpack())
 }
 
-/// Max (`IS_MAX`) or min filter over the element: horizontal running extremes for each distinct
-/// row half-width, then a vertical combination.
-fn rank_filter<const IS_MAX: bool>(img: &GrayImage, element: StructuringElement) -> Result<GrayImage, VisionError> {
-    let is_max = IS_MAX;
-    let half_widths = element.row_half_widths()?;
-    let (w, h) = (img.width() as usize, img.height() as usize);
-    let src = img.as_raw();
-    let outside = if is_max { 0u8 } else { 255u8 };
-    let pick = |a: u8, b: u8| if is_max { a.max(b) } else { a.min(b) };
-    let mut distinct: Vec<usize> = half_widths.clone();
-    distinct.sort_unstable();
-    distinct.dedup();
-    let horizontal: Vec<Vec<u8>> = distinct
-        .iter()
-        .map(|&rx| {
-            let mut out = vec![outside; w * h];
-            let mut padded = vec![outside; w + 2 * rx];
-            for y in 0..h {
-                padded[rx..rx + w].copy_from_slice(&src[y * w..(y + 1) * w]);
-                let dst = &mut out[y * w..(y + 1) * w];
-                // One pass per shift keeps the inner loop a plain element-wise max/min (SIMD).
-                for shift in 0..=2 * rx {
-                    for (d, &s) in dst.iter_mut().zip(&padded[shift..shift + w]) {
-                        *d = pick(*d, s);
-                    }
-                }
-            }
-            out
-        })
-        .collect();
-    let ry = half_widths.len() / 2;
-    let mut out = vec![outside; w * h];
-    for (j, rx) in half_widths.iter().enumerate() {
-        let plane = &horizontal[distinct.binary_search(rx).expect("listed")];
-        for y in 0..h {
-            let yy = y as isize + j as isize - ry as isize;
-            let dst = &mut out[y * w..(y + 1) * w];
-            if yy < 0 || yy >= h as isize {
-                dst.iter_mut().for_each(|d| *d = pick(*d, outside));
-                continue;
-            }
-            let row = &plane[yy as usize * w..(yy as usize + 1) * w];
-            for (d, &s) in dst.iter_mut().zip(row) {
-                *d = pick(*d, s);
+/// A binary image with one bit per pixel, 64 pixels per word (pixel x of a row is bit x % 64 of
+/// word x / 64); bits past the row end stay zero.
+struct BitImage {
+    width: usize,
+    height: usize,
+    words_per_row: usize,
+    bits: Vec<u64>,
+}
+
+impl BitImage {
+    fn pack(img: &GrayImage) -> Self {
+        let (width, height) = (img.width() as usize, img.height() as usize);
+        let words_per_row = width.div_ceil(64);
+        let mut bits = vec![0u64; words_per_row * height];
+        for (row, dst) in img.as_raw().chunks_exact(width).zip(bits.chunks_exact_mut(words_per_row)) {
+            for (chunk, word) in row.chunks(64).zip(dst.iter_mut()) {
+                *word = chunk.iter().enumerate().fold(0u64, |acc, (j, &p)| acc | (((p != 0) as u64) << j));
             }
         }
+        Self { width, height, words_per_row, bits }
     }
-    Ok(GrayImage::from_raw(w as u32, h as u32, out).expect("buffer size matches"))
+
+    fn unpack(&self) -> GrayImage {
+        let mut out = vec![0u8; self.width * self.height];
+        for (dst, row) in out.chunks_exact_mut(self.width).zip(self.bits.chunks_exact(self.words_per_row)) {
+            for (chunk, &word) in dst.chunks_mut(64).zip(row) {
+                for (j, p) in chunk.iter_mut().enumerate() {
+                    *p = ((word >> j) & 1) as u8 * FOREGROUND;
+                }
+            }
+        }
+        GrayImage::from_raw(self.width as u32, self.height as u32, out).expect("buffer size matches")
+    }
+
+    /// Flips every pixel (bits past the row end stay zero).
+    fn complement(mut self) -> Self {
+        let tail = self.width % 64;
+        let last_mask = if tail == 0 { u64::MAX } else { (1u64 << tail) - 1 };
+        for row in self.bits.chunks_exact_mut(self.words_per_row) {
+            row.iter_mut().for_each(|w| *w = !*w);
+            if let Some(last) = row.last_mut() {
+                *last &= last_mask;
+            }
+        }
+        self
+    }
+
+    /// Erosion as the complement of the dilated complement (outside counts as foreground).
+    fn eroded(self, half_widths: &[usize]) -> Self {
+        self.complement().dilated(half_widths).complement()
+    }
+
+    /// Dilation by an element given as a half-width per row offset (outside is background).
+    fn dilated(&self, half_widths: &[usize]) -> Self {
+        let wpr = self.words_per_row;
+        let mut distinct: Vec<usize> = half_widths.to_vec();
+        distinct.sort_unstable();
+        distinct.dedup();
+        let horizontal: Vec<Vec<u64>> = distinct
+            .iter()
+            .map(|&rx| {
+                let mut out = vec![0u64; self.bits.len()];
+                for (src, dst) in self.bits.chunks_exact(wpr).zip(out.chunks_exact_mut(wpr)) {
+                    spread_row(src, dst, rx);
+                }
+                out
+            })
+            .collect();
+        let ry = half_widths.len() / 2;
+        let mut bits = vec![0u64; self.bits.len()];
+        for (j, rx) in half_widths.iter().enumerate() {
+            let plane = &horizontal[distinct.binary_search(rx).expect("listed")];
+            for y in 0..self.height {
+                let yy = y as isize + j as isize - ry as isize;
+                if yy < 0 || yy >= self.height as isize {
+                    continue;
+                }
+                let src = &plane[yy as usize * wpr..(yy as usize + 1) * wpr];
+                for (d, &s) in bits[y * wpr..(y + 1) * wpr].iter_mut().zip(src) {
+                    *d |= s;
+                }
+            }
+        }
+        let tail = self.width % 64;
+        if tail != 0 {
+            for row in bits.chunks_exact_mut(wpr) {
+                row[wpr - 1] &= (1u64 << tail) - 1;
+            }
+        }
+        Self { width: self.width, height: self.height, words_per_row: wpr, bits }
+    }
+}
+
+/// `dst` bit x = OR of `src` bits x − rx ..= x + rx (bits outside the row are zero).
+fn spread_row(src: &[u64], dst: &mut [u64], rx: usize) {
+    let word = |k: isize| if k >= 0 && (k as usize) < src.len() { src[k as usize] } else { 0 };
+    for (k, d) in dst.iter_mut().enumerate() {
+        let k = k as isize;
+        let mut acc = src[k as usize];
+        for s in 1..=rx {
+            let (q, r) = ((s / 64) as isize, (s % 64) as u32);
+            // Shift towards higher x (pixel x − s lands on x) and towards lower x.
+            let (up, down) = if r == 0 {
+                (word(k - q), word(k + q))
+            } else {
+                ((word(k - q) << r) | (word(k - q - 1) >> (64 - r)), (word(k + q) >> r) | (word(k + q + 1) << (64 - r)))
+            };
+            acc |= up | down;
+        }
+        *d = acc;
+    }
 }
 
 /// A colour in HSV: hue in degrees [0, 360), saturation and value in [0, 1].
@@ -370,10 +438,11 @@ mod tests {
     #[test]
     fn morphology_matches_direct_reference() {
         let mut rng = ChaCha8Rng::seed_from_u64(7);
-        for _ in 0..20 {
-            let (iw, ih) = (rng.random_range(1..30), rng.random_range(1..30));
+        for _ in 0..40 {
+            // Widths past 64 px and elements past 64 px exercise the word boundaries of the bitsets.
+            let (iw, ih) = (rng.random_range(1..150), rng.random_range(1..20));
             let img = random_binary(&mut rng, iw, ih);
-            let (w, h) = (rng.random_range(1..8), rng.random_range(1..8));
+            let (w, h) = if rng.random_bool(0.2) { (rng.random_range(60..140), rng.random_range(1..4)) } else { (rng.random_range(1..8), rng.random_range(1..8)) };
             for el in [StructuringElement::Rect { width: w, height: h }, StructuringElement::Ellipse { width: w, height: h }] {
                 assert_eq!(dilate(&img, el).unwrap(), reference_rank(&img, el, true));
                 assert_eq!(erode(&img, el).unwrap(), reference_rank(&img, el, false));
