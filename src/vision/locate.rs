@@ -153,27 +153,32 @@ impl DistanceMap {
             }
         }
         // Each raster pass takes the neighbours in the finished row first (a data-parallel
-        // loop), then runs along the row for the neighbour in the same row.
+        // loop over three shifted slices), then runs along the row for the neighbour in it.
+        let from_row = |row: &mut [u16], other: &[u16]| {
+            let (left, centre, right) = (&other[..width], &other[1..=width], &other[2..width + 2]);
+            for (((r, &l), &c), &rt) in row[1..=width].iter_mut().zip(left).zip(centre).zip(right) {
+                *r = (*r).min(c + 3).min(l + 4).min(rt + 4);
+            }
+        };
         for y in 1..=height {
             let (done, rest) = d.split_at_mut(y * stride);
-            let above = &done[(y - 1) * stride..];
             let row = &mut rest[..stride];
-            for x in 1..=width {
-                row[x] = row[x].min(above[x] + 3).min(above[x - 1] + 4).min(above[x + 1] + 4);
-            }
-            for x in 1..=width {
-                row[x] = row[x].min(row[x - 1] + 3).min(Self::CAP);
+            from_row(row, &done[(y - 1) * stride..y * stride]);
+            // Values never exceed CAP: every term of the minimum starts from one that is ≤ CAP.
+            let mut previous = row[0];
+            for r in &mut row[1..=width] {
+                previous = (*r).min(previous + 3);
+                *r = previous;
             }
         }
         for y in (1..=height).rev() {
             let (head, done) = d.split_at_mut((y + 1) * stride);
-            let below = &done[..stride];
             let row = &mut head[y * stride..];
-            for x in 1..=width {
-                row[x] = row[x].min(below[x] + 3).min(below[x - 1] + 4).min(below[x + 1] + 4);
-            }
-            for x in (1..=width).rev() {
-                row[x] = row[x].min(row[x + 1] + 3);
+            from_row(row, &done[..stride]);
+            let mut previous = row[width + 1];
+            for r in row[1..=width].iter_mut().rev() {
+                previous = (*r).min(previous + 3);
+                *r = previous;
             }
         }
         Self { width, height, stride, thirds: d }
@@ -185,18 +190,24 @@ impl DistanceMap {
         ((x as u32) < self.width as u32 && (y as u32) < self.height as u32).then(|| self.thirds[(y as usize + 1) * self.stride + x as usize + 1])
     }
 
-    /// Half-resolution map of the same edges (an edge anywhere in a 2×2 block).
-    fn downsampled(mask: &[bool], width: usize, height: usize) -> (Vec<bool>, usize, usize) {
-        let (w2, h2) = (width.div_ceil(2), height.div_ceil(2));
-        let mut out = vec![false; w2 * h2];
+    /// Half-resolution map: the smallest distance in each 2×2 block, halved (distances to the
+    /// edges of the next pyramid level, within rounding).
+    fn halved(&self) -> Self {
+        let (width, height) = (self.width.div_ceil(2), self.height.div_ceil(2));
+        let stride = width + 2;
+        let mut d = vec![Self::CAP; stride * (height + 2)];
         for y in 0..height {
             for x in 0..width {
-                if mask[y * width + x] {
-                    out[(y / 2) * w2 + x / 2] = true;
+                let mut m = Self::CAP;
+                for (yy, xx) in [(2 * y, 2 * x), (2 * y, 2 * x + 1), (2 * y + 1, 2 * x), (2 * y + 1, 2 * x + 1)] {
+                    if yy < self.height && xx < self.width {
+                        m = m.min(self.thirds[(yy + 1) * self.stride + xx + 1]);
+                    }
                 }
+                d[(y + 1) * stride + x + 1] = m / 2;
             }
         }
-        (out, w2, h2)
+        Self { width, height, stride, thirds: d }
     }
 
     /// Distance in thirds of a pixel at the rounded position, `None` outside the map.
@@ -256,13 +267,13 @@ pub fn locate(img: &GrayImage, template: &Template, params: &LocateParams) -> Re
     let not_found = |score: f64, reason: String| VisionError::NotFound { score, min_score: params.min_score, reason };
     let edge_mask = edges::canny_mask(img, &params.canny)?;
     let (w, h) = (img.width() as usize, img.height() as usize);
-    let mut masks = vec![(edge_mask.as_raw().iter().map(|&m| m != 0).collect::<Vec<bool>>(), w, h)];
+    let edges: Vec<bool> = edge_mask.as_raw().iter().map(|&m| m != 0).collect();
     const LEVELS: usize = 5;
+    let mut maps = vec![DistanceMap::new(&edges, w, h)];
     for _ in 1..LEVELS {
-        let (m, lw, lh) = masks.last().expect("level 0");
-        masks.push(DistanceMap::downsampled(m, *lw, *lh));
+        let next = maps.last().expect("level 0").halved();
+        maps.push(next);
     }
-    let maps: Vec<DistanceMap> = masks.iter().map(|(m, lw, lh)| DistanceMap::new(m, *lw, *lh)).collect();
 
     // Coarse: exhaustive over the top level, mark anywhere in view.
     let top = LEVELS - 1;
@@ -422,4 +433,34 @@ fn clip_to_image(img: &GrayImage, a: PointPx, b: PointPx) -> Option<(PointPx, Po
     }
     let at = |t: f64| [a[0] + t * d[0], a[1] + t * d[1]];
     (t1 > t0).then(|| (at(t0), at(t1)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn distance_map_matches_brute_force_chamfer_distances() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
+        for _ in 0..20 {
+            let (w, h) = (rng.random_range(1..50usize), rng.random_range(1..40usize));
+            let edges: Vec<bool> = (0..w * h).map(|_| rng.random_bool(0.02)).collect();
+            let map = DistanceMap::new(&edges, w, h);
+            for y in 0..h {
+                for x in 0..w {
+                    // The 3-4 chamfer metric: 4 per diagonal step, 3 per straight step.
+                    let mut expected = DistanceMap::CAP;
+                    for (i, _) in edges.iter().enumerate().filter(|(_, e)| **e) {
+                        let (dx, dy) = ((i % w).abs_diff(x), (i / w).abs_diff(y));
+                        let d = 4 * dx.min(dy) + 3 * (dx.max(dy) - dx.min(dy));
+                        expected = expected.min(d.min(DistanceMap::CAP as usize) as u16);
+                    }
+                    assert_eq!(map.at_pixel(x as i32, y as i32), Some(expected), "({x}, {y}) in {w}x{h}");
+                }
+            }
+            assert_eq!(map.at_pixel(-1, 0), None);
+            assert_eq!(map.at_pixel(w as i32, 0), None);
+        }
+    }
 }
