@@ -299,7 +299,7 @@ pub fn locate(img: &GrayImage, template: &Template, params: &LocateParams) -> Re
             }
         }
         if candidates.len() > 4096 {
-            candidates.sort_by(|a, b| a.cost.total_cmp(&b.cost));
+            candidates.select_nth_unstable_by(512, |a, b| a.cost.total_cmp(&b.cost));
             candidates.truncate(512);
         }
     }
@@ -317,23 +317,26 @@ pub fn locate(img: &GrayImage, template: &Template, params: &LocateParams) -> Re
         return Err(not_found(0.0, "no pose puts enough template edge in view near image edges".into()));
     }
 
-    // Fine: local search on each finer level around each seed.
+    // Fine: local search on each finer level around each seed: ±2 px below the top level, where
+    // the coarse grid is widest, then ±1 px (the doubled position is off by at most one pixel).
+    let fine_points = thinned(&template.points, 160);
     let mut best: Option<Candidate> = None;
     for seed in seeds {
         let mut c = seed;
         let mut step = angle_step;
         for level in (0..top).rev() {
             let f = (1 << level) as f64;
-            let points = thinned(&template.points, 300);
+            let points = &fine_points;
+            let reach: i32 = if level == top - 1 { 2 } else { 1 };
             let min_in_view = (params.min_points_in_view * points.len() / template.points.len()).max(6);
             step /= 2.0;
             let (u0, v0, t0) = (c.u * 2.0, c.v * 2.0, c.theta);
             c.cost = f64::INFINITY;
             for da in -2..=2 {
                 let theta = t0 + da as f64 * step;
-                let offsets = rotated_offsets(&points, theta, 1.0 / f);
-                for dy in -2..=2 {
-                    for dx in -2..=2 {
+                let offsets = rotated_offsets(points, theta, 1.0 / f);
+                for dy in -reach..=reach {
+                    for dx in -reach..=reach {
                         let (u, v) = (u0 + dx as f64, v0 + dy as f64);
                         if let Some(cost) = chamfer_cost(&maps[level], &offsets, u as i32, v as i32, min_in_view, cap, bound)
                             && cost < c.cost
@@ -382,8 +385,19 @@ pub fn locate(img: &GrayImage, template: &Template, params: &LocateParams) -> Re
 }
 
 /// Sub-pixel refinement: fits the bottom side (template y = 0, x < −r) and the right side (x = 0,
-/// y < −r) with area-summed edge points and intersects them. Returns the mark and θ (radians).
+/// y < −r) with area-summed edge points and intersects them; a second pass re-centres the scan
+/// windows on the first fit, so a coarse pose that is a few pixels off at the far end of a side
+/// cannot bias the area sums. Returns the mark and θ (radians).
 fn refine_corner(img: &GrayImage, template: &Template, mark: PointPx, theta: f64) -> Option<(PointPx, f64)> {
+    let (mut mark, mut theta) = (mark, theta);
+    for _ in 0..2 {
+        (mark, theta) = fit_corner_sides(img, template, mark, theta)?;
+    }
+    Some((mark, theta))
+}
+
+/// One pass of [`refine_corner`] around the pose (mark, theta).
+fn fit_corner_sides(img: &GrayImage, template: &Template, mark: PointPx, theta: f64) -> Option<(PointPx, f64)> {
     let (c, s) = (theta.cos(), theta.sin());
     let to_image = |p: PointPx| [mark[0] + c * p[0] - s * p[1], mark[1] + s * p[0] + c * p[1]];
     let far = (img.width() + img.height()) as f64;
