@@ -71,3 +71,18 @@ fn template_round_trips_through_json_and_bad_files_are_refused() {
     std::fs::write(&path, "{\"mm_per_px\": 0.04").unwrap();
     assert!(matches!(Template::load(&path), Err(VisionError::BadTemplate { .. })));
 }
+
+#[test]
+fn clutter_beside_the_frame_does_not_move_the_mark() {
+    // A bright block with its own right-angle corners sits below-right of the frame corner.
+    let (mark, angle) = ([400.4, 300.3], -6.0);
+    let mut img = online_scene(mark, angle, 3.0, 12).render();
+    for y in 420..520 {
+        for x in 520..700 {
+            img.put_pixel(x, y, image::Luma([195]));
+        }
+    }
+    let found = locate(&img, template(), &LocateParams::default()).expect("frame found");
+    assert!((found.mark_px[0] - mark[0]).hypot(found.mark_px[1] - mark[1]) <= 0.1, "{found:?}");
+    assert!((found.theta_deg - angle).abs() <= 0.05);
+}
