@@ -123,3 +123,12 @@ fn frame_cut_by_the_image_border_is_not_measured() {
     let scene = offline_scene([300.0, 900.0], 3.0, 3.0, 4);
     assert!(matches!(analyze(&scene.render(), &OfflineParams::default()), Err(VisionError::NoOutline { .. })));
 }
+
+#[test]
+fn steep_and_diagonal_poses_keep_the_long_side_angle() {
+    // 45° puts both side families on diagonal pixel scans; -80° makes the long side nearly
+    // vertical, so the angle must stay the long side's and wrap correctly.
+    for (angle, seed) in [(45.0, 5), (-80.0, 6)] {
+        assert_within_acceptance(&offline_scene([1296.4, 972.3], angle, 3.0, seed));
+    }
+}

@@ -9,8 +9,9 @@
 //! Stages, one file each: [`preprocess`] (blur, thresholds, morphology, HSV), [`edges`] (Canny with
 //! sub-pixel edge points), [`contours`] (borders with hierarchy, sub-pixel refinement), [`fit`]
 //! (hull, minimum-area rectangle, enclosing circle, circle and line fits), [`offline`] (the offline
-//! frame measurement), [`locate`] (edge template matching for the online camera), [`skeleton`]
-//! (medial axis split into segments), [`change`] (change detection in a region of attention).
+//! frame measurement), [`mod@locate`] (edge template matching for the online camera), [`skeleton`]
+//! (medial axis split into segments), [`change`] (change detection in a region of attention),
+//! and [`synth`] (exactly known anti-aliased test scenes for tests, benches and accuracy sweeps).
 
 pub mod change;
 pub mod contours;
