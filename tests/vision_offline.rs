@@ -132,3 +132,28 @@ fn steep_and_diagonal_poses_keep_the_long_side_angle() {
         assert_within_acceptance(&offline_scene([1296.4, 972.3], angle, 3.0, seed));
     }
 }
+
+#[test]
+fn random_images_give_results_or_errors_never_panics() {
+    use celltwin::vision::{locate, LocateParams, Template};
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(31);
+    let template = Template { mm_per_px: 0.04, corner_radius_px: 10.0, points: (0..40).map(|i| [-(i as f64), 0.0]).collect() };
+    for _ in 0..300 {
+        let (w, h) = (rng.random_range(1..200u32), rng.random_range(1..150u32));
+        let blocks: Vec<(u32, u32, u32, u32, u8)> = (0..rng.random_range(0..6))
+            .map(|_| (rng.random_range(0..w), rng.random_range(0..h), rng.random_range(1..80), rng.random_range(1..60), rng.random()))
+            .collect();
+        let img = GrayImage::from_fn(w, h, |x, y| {
+            let mut v: u8 = rng.random_range(30..60);
+            for &(bx, by, bw, bh, level) in &blocks {
+                if x >= bx && x < bx + bw && y >= by && y < by + bh {
+                    v = level;
+                }
+            }
+            image::Luma([v])
+        });
+        let _ = analyze(&img, &OfflineParams::default());
+        let _ = locate(&img, &template, &LocateParams::default());
+    }
+}

@@ -264,6 +264,9 @@ pub fn locate(img: &GrayImage, template: &Template, params: &LocateParams) -> Re
     if !(params.angle_range_deg >= 0.0 && params.angle_range_deg <= 180.0) {
         return Err(VisionError::BadParameter { name: "angle_range_deg", value: params.angle_range_deg.to_string(), expected: "0..=180" });
     }
+    if template.points.len() < 20 {
+        return Err(VisionError::BadParameter { name: "template.points", value: template.points.len().to_string(), expected: "at least 20 points" });
+    }
     let not_found = |score: f64, reason: String| VisionError::NotFound { score, min_score: params.min_score, reason };
     let edge_mask = edges::canny_mask(img, &params.canny)?;
     let (w, h) = (img.width() as usize, img.height() as usize);

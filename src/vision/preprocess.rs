@@ -477,6 +477,21 @@ mod tests {
     }
 
     #[test]
+    fn dynamic_threshold_finds_a_spot_on_a_ramp_that_no_global_level_separates() {
+        // Background ramps 40 → 200 across the image; a spot 30 levels above its surroundings.
+        let img = GrayImage::from_fn(100, 20, |x, y| {
+            let base = 40.0 + 160.0 * x as f64 / 99.0;
+            let spot = (20..24).contains(&x) && (8..12).contains(&y);
+            image::Luma([(base + if spot { 30.0 } else { 0.0 }).round() as u8])
+        });
+        let light = dynamic_threshold(&img, 5, 15, Polarity::Light).unwrap();
+        let found: Vec<(u32, u32)> = light.enumerate_pixels().filter(|p| p.2[0] != 0).map(|p| (p.0, p.1)).collect();
+        assert!(!found.is_empty() && found.iter().all(|&(x, y)| (20..24).contains(&x) && (8..12).contains(&y)), "{found:?}");
+        assert!(dynamic_threshold(&img, 5, 15, Polarity::Dark).unwrap().pixels().all(|p| p[0] == 0));
+        assert!(dynamic_threshold(&img, 0, 15, Polarity::Light).is_err());
+    }
+
+    #[test]
     fn box_mean_matches_direct_reference() {
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         let img = GrayImage::from_fn(23, 11, |_, _| image::Luma([rng.random()]));
