@@ -86,3 +86,19 @@ fn clutter_beside_the_frame_does_not_move_the_mark() {
     assert!((found.mark_px[0] - mark[0]).hypot(found.mark_px[1] - mark[1]) <= 0.1, "{found:?}");
     assert!((found.theta_deg - angle).abs() <= 0.05);
 }
+
+#[test]
+fn corner_at_the_edge_of_view_is_located_accurately_or_not_at_all() {
+    // Placements where one or both straight sides at p4 leave the image after a few pixels: a
+    // short side may not tilt the corner, so each is either within acceptance or NotFound.
+    for (mark, angle) in [([200.0, 200.0], 5.0), ([175.0, 180.0], -10.0), ([705.0, 530.0], 12.0), ([715.0, 300.0], -14.0), ([400.0, 535.0], 3.0), ([300.0, 170.0], 15.0)] {
+        let scene = online_scene(mark, angle, 3.0, 50);
+        match locate(&scene.render(), template(), &LocateParams::default()) {
+            Ok(f) => {
+                let err = (f.mark_px[0] - mark[0]).hypot(f.mark_px[1] - mark[1]);
+                assert!(err <= 0.1 && (f.theta_deg - angle).abs() <= 0.05, "{mark:?} {angle}°: {err} px, θ {}", f.theta_deg);
+            }
+            Err(e) => assert!(matches!(e, VisionError::NotFound { .. }), "{e}"),
+        }
+    }
+}

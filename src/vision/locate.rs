@@ -399,6 +399,17 @@ fn refine_corner(img: &GrayImage, template: &Template, mark: PointPx, theta: f64
     Some((mark, theta))
 }
 
+/// Fewest straight-edge points (one per pixel column or row) each side at p4 needs for the
+/// refinement (the shared direction comes mostly from the longer side).
+const MIN_SIDE_POINTS: usize = 12;
+
+/// Fewest straight-edge points of the longer side, which sets the shared direction: 80 points at
+/// σ ≈ 0.06 px each hold θ to about 0.02°.
+const MIN_LONGER_SIDE_POINTS: usize = 80;
+
+/// Largest RMS distance of a side's edge points from the fitted corner lines, px.
+const MAX_SIDE_RMS_PX: f64 = 0.15;
+
 /// One pass of [`refine_corner`] around the pose (mark, theta).
 fn fit_corner_sides(img: &GrayImage, template: &Template, mark: PointPx, theta: f64) -> Option<(PointPx, f64)> {
     let (c, s) = (theta.cos(), theta.sin());
@@ -411,14 +422,21 @@ fn fit_corner_sides(img: &GrayImage, template: &Template, mark: PointPx, theta: 
     let (inside_level, outside_level) = offline::levels_across_sides(img, &[bottom, right], inner);
     let inliers = |(a, b): (PointPx, PointPx)| {
         let points = offline::side_edge_points(img, a, b, inner, inside_level, outside_level);
-        if points.len() < 20 {
-            return None;
-        }
-        offline::straight_part_inliers(&points)
+        offline::straight_part_inliers(&points).filter(|kept| kept.len() >= MIN_SIDE_POINTS)
     };
     // The frame is rectangular: fitting both sides with one shared direction keeps a short visible
     // side from tilting the corner.
-    let (bottom_line, right_line) = fit::fit_perpendicular_lines(&inliers(bottom)?, &inliers(right)?)?;
+    let (bottom_points, right_points) = (inliers(bottom)?, inliers(right)?);
+    if bottom_points.len().max(right_points.len()) < MIN_LONGER_SIDE_POINTS {
+        return None;
+    }
+    let (bottom_line, right_line) = fit::fit_perpendicular_lines(&bottom_points, &right_points)?;
+    // Refuse a fit that does not explain both sides to noise level (e.g. arc points taken for a
+    // barely visible side).
+    let rms = |line: &fit::Line, pts: &[PointPx]| (pts.iter().map(|p| line.signed_distance(*p).powi(2)).sum::<f64>() / pts.len() as f64).sqrt();
+    if rms(&bottom_line, &bottom_points) > MAX_SIDE_RMS_PX || rms(&right_line, &right_points) > MAX_SIDE_RMS_PX {
+        return None;
+    }
     let corner = bottom_line.intersect(&right_line)?;
     // Orient the bottom line along +x of the template (towards p4).
     let mut d = bottom_line.direction;
