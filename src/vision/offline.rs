@@ -87,7 +87,7 @@ pub struct Hole {
 /// Wall-clock time of each stage of [`analyze`], ms.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct StageTimings {
-    /// Gaussian blur.
+    /// Finding the bright region's box on a 4-px grid, cropping to it, and the Gaussian blur.
     pub blur: f64,
     /// Otsu level and threshold.
     pub threshold: f64,
