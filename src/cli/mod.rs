@@ -4,6 +4,7 @@
 //! Exit codes: 0 ok, 1 acceptance thresholds not met, 2 bad input or internal error.
 
 mod analyze;
+mod calibrate;
 mod check;
 mod locate;
 
@@ -30,6 +31,8 @@ pub enum Command {
     Analyze(analyze::AnalyzeArgs),
     /// Online location of a frame by edge template matching: mark point p4 and angle θ.
     Locate(locate::LocateArgs),
+    /// Calibrate from measured data (e.g. `calibrate nine-point --points PAIRS.csv`).
+    Calibrate(calibrate::CalibrateArgs),
 }
 
 /// Run the command line; returns the process exit code.
@@ -39,6 +42,7 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
         Some(Command::Check(args)) => check::run(&args),
         Some(Command::Analyze(args)) => analyze::run(&args),
         Some(Command::Locate(args)) => locate::run(&args),
+        Some(Command::Calibrate(args)) => calibrate::run(&args),
     }
 }
 
