@@ -96,9 +96,13 @@ fn corner_at_the_edge_of_view_is_located_accurately_or_not_at_all() {
         match locate(&scene.render(), template(), &LocateParams::default()) {
             Ok(f) => {
                 let err = (f.mark_px[0] - mark[0]).hypot(f.mark_px[1] - mark[1]);
+                println!("{mark:?} {angle}°: {err:.4} px, dθ {:.4}°", f.theta_deg - angle);
                 assert!(err <= 0.1 && (f.theta_deg - angle).abs() <= 0.05, "{mark:?} {angle}°: {err} px, θ {}", f.theta_deg);
             }
-            Err(e) => assert!(matches!(e, VisionError::NotFound { .. }), "{e}"),
+            Err(e) => {
+                println!("{mark:?} {angle}°: {e}");
+                assert!(matches!(e, VisionError::NotFound { .. }), "{e}");
+            }
         }
     }
 }

@@ -1,7 +1,9 @@
 //! Online location of the frame by edge template matching (seed 000 §4.3): a template of the
 //! frame's outline edge near the mark point p4, a truncated-chamfer (partial directed Hausdorff)
-//! score over (u, v, θ) searched coarse-to-fine on a pyramid of distance maps, then a sub-pixel
-//! refinement that fits the two straight sides meeting at p4 and intersects them. Image
+//! score over (u, v, θ) searched coarse-to-fine on a pyramid of distance maps, then sub-pixel and
+//! sub-angle refinement: a Gauss–Newton fit of the template's edge points onto the image edges,
+//! followed, where both straight sides at p4 show enough, by a direct fit of those two sides
+//! (intersected for p4), which does not depend on the template's own error. Image
 //! coordinates: pixel (0, 0) is the centre of the top-left pixel, u right, v down.
 //!
 //! # Template file (JSON)
@@ -380,7 +382,17 @@ pub fn locate(img: &GrayImage, template: &Template, params: &LocateParams) -> Re
     if !inside([pose.u, pose.v]) {
         return Err(not_found(score, "the mark point lies outside the image".into()));
     }
-    let (mark_px, theta) = refine_corner(img, template, [pose.u, pose.v], pose.theta).ok_or_else(|| not_found(score, "a straight side at the mark point is not visible enough to refine".into()))?;
+    // Sub-pixel pose: the whole template fitted onto the image edges, then, where both straight
+    // sides at p4 show enough, their direct fit (independent of the template's own error).
+    let fitted = fit_template(img, template, [pose.u, pose.v], pose.theta);
+    let start = fitted.map_or(([pose.u, pose.v], pose.theta), |f| (f.mark, f.theta));
+    let (mark_px, theta) = match refine_corner(img, template, start.0, start.1) {
+        Some(refined) => refined,
+        None => match fitted {
+            Some(f) if f.rms_px <= MAX_TEMPLATE_RMS_PX && f.points >= MIN_TEMPLATE_FIT_POINTS => (f.mark, f.theta),
+            _ => return Err(not_found(score, "too little of the corner's edge is visible to refine the pose".into())),
+        },
+    };
     if !inside(mark_px) {
         return Err(not_found(score, "the mark point lies outside the image".into()));
     }
@@ -397,6 +409,100 @@ fn refine_corner(img: &GrayImage, template: &Template, mark: PointPx, theta: f64
         (mark, theta) = fit_corner_sides(img, template, mark, theta)?;
     }
     Some((mark, theta))
+}
+
+/// Fewest template points that must take part in the template fit for its pose to be used.
+const MIN_TEMPLATE_FIT_POINTS: usize = 150;
+
+/// Largest RMS residual of the template fit for its pose to be used, px (noise alone gives
+/// about 0.15 px per point with σ = 3 grey levels).
+const MAX_TEMPLATE_RMS_PX: f64 = 0.3;
+
+/// A pose from [`fit_template`].
+#[derive(Debug, Clone, Copy)]
+struct TemplateFit {
+    mark: PointPx,
+    theta: f64,
+    rms_px: f64,
+    points: usize,
+}
+
+/// Least-squares fit of the template's edge points onto the image edges (Gauss–Newton on the pose
+/// (u, v, θ)): each in-view template point is compared with the image edge found along its normal
+/// by area summation of the covered fraction over a ±4 px bilinear profile.
+fn fit_template(img: &GrayImage, template: &Template, mark: PointPx, theta: f64) -> Option<TemplateFit> {
+    const REACH: f64 = 4.0;
+    const STEP: f64 = 0.5;
+    let n = template.points.len();
+    // Unit normals from the neighbouring points (consecutive points are about 1 px apart).
+    let normals: Vec<[f64; 2]> = (0..n)
+        .map(|i| {
+            let (a, b) = (template.points[i.saturating_sub(1)], template.points[(i + 1).min(n - 1)]);
+            let (tx, ty) = (b[0] - a[0], b[1] - a[1]);
+            let len = tx.hypot(ty).max(1e-9);
+            [-ty / len, tx / len]
+        })
+        .collect();
+    let (mut mark, mut theta) = (mark, theta);
+    let margin = REACH + 2.0;
+    let (w, h) = (img.width() as f64 - 1.0 - margin, img.height() as f64 - 1.0 - margin);
+    let mut levels: Option<(f64, f64)> = None;
+    let mut result = None;
+    for _ in 0..6 {
+        let (c, s) = (theta.cos(), theta.sin());
+        let (mut jtj, mut jtr) = (nalgebra::Matrix3::<f64>::zeros(), nalgebra::Vector3::<f64>::zeros());
+        let (mut sum_sq, mut used) = (0.0, 0usize);
+        let mut profiles = Vec::new();
+        for (p, nl) in template.points.iter().zip(&normals) {
+            let q = [mark[0] + c * p[0] - s * p[1], mark[1] + s * p[0] + c * p[1]];
+            if q[0] < margin || q[1] < margin || q[0] > w || q[1] > h {
+                continue;
+            }
+            let nv = [c * nl[0] - s * nl[1], s * nl[0] + c * nl[1]];
+            let steps = (2.0 * REACH / STEP) as usize;
+            let profile: Vec<f64> = (0..=steps).map(|k| super::contours::sample_bilinear(img, [q[0] + (k as f64 * STEP - REACH) * nv[0], q[1] + (k as f64 * STEP - REACH) * nv[1]])).collect();
+            profiles.push((q, nv, profile));
+        }
+        // Levels from the profile ends: bright side and dark side.
+        let (bright, dark) = *levels.get_or_insert_with(|| {
+            let (mut hi, mut lo) = (Vec::new(), Vec::new());
+            for (_, _, pr) in &profiles {
+                let (a, b) = (pr[0], pr[pr.len() - 1]);
+                hi.push(a.max(b));
+                lo.push(a.min(b));
+            }
+            (super::contours::median(&mut hi), super::contours::median(&mut lo))
+        });
+        if bright.is_nan() || dark.is_nan() || bright - dark <= 10.0 {
+            return None;
+        }
+        for (q, nv, pr) in &profiles {
+            let coverage: Vec<f64> = pr.iter().map(|v| (v - dark) / (bright - dark)).collect();
+            let integral = STEP * (coverage.iter().sum::<f64>() - (coverage[0] + coverage[coverage.len() - 1]) / 2.0);
+            // Bright (frame) at −t: the edge sits `integral` past −REACH; bright at +t: before +REACH.
+            let offset = if coverage[0] > coverage[coverage.len() - 1] { integral - REACH } else { REACH - integral };
+            if offset.abs() > REACH - 1.0 {
+                continue;
+            }
+            let lever = [q[0] - mark[0], q[1] - mark[1]];
+            let j = nalgebra::Vector3::new(nv[0], nv[1], nv[0] * -lever[1] + nv[1] * lever[0]);
+            jtj += j * j.transpose();
+            jtr += j * offset;
+            sum_sq += offset * offset;
+            used += 1;
+        }
+        if used < 20 {
+            return None;
+        }
+        let step = jtj.lu().solve(&jtr)?;
+        mark = [mark[0] + step[0], mark[1] + step[1]];
+        theta += step[2];
+        result = Some(TemplateFit { mark, theta, rms_px: (sum_sq / used as f64).sqrt(), points: used });
+        if step[0].hypot(step[1]) < 1e-3 && step[2].abs() < 1e-6 {
+            break;
+        }
+    }
+    result
 }
 
 /// Fewest straight-edge points (one per pixel column or row) each side at p4 needs for the
