@@ -106,3 +106,18 @@ fn corner_at_the_edge_of_view_is_located_accurately_or_not_at_all() {
         }
     }
 }
+
+#[test]
+fn occluded_stretch_of_a_side_does_not_move_the_mark() {
+    // A dark block hides 80 px of the bottom side, halfway along its visible part.
+    let (mark, angle) = ([560.2, 380.4], 4.0);
+    let mut img = online_scene(mark, angle, 3.0, 13).render();
+    for y in 330..420 {
+        for x in 200..280 {
+            img.put_pixel(x, y, image::Luma([50]));
+        }
+    }
+    let found = locate(&img, template(), &LocateParams::default()).expect("frame found");
+    let err = (found.mark_px[0] - mark[0]).hypot(found.mark_px[1] - mark[1]);
+    assert!(err <= 0.1 && (found.theta_deg - angle).abs() <= 0.05, "{err} px, θ {}", found.theta_deg);
+}
