@@ -12,6 +12,16 @@
 //! frame measurement), [`mod@locate`] (edge template matching for the online camera), [`skeleton`]
 //! (medial axis split into segments), [`change`] (change detection in a region of attention),
 //! and [`synth`] (exactly known anti-aliased test scenes for tests, benches and accuracy sweeps).
+//!
+//! ```
+//! use celltwin::vision::{analyze, synth::offline_scene, OfflineParams};
+//! // A 1720 × 840 px frame at -7° on a 2592 × 1944 image with σ = 3 noise.
+//! let scene = offline_scene([1150.3, 822.7], -7.0, 3.0, 1);
+//! let result = analyze(&scene.render(), &OfflineParams::default()).unwrap();
+//! assert!((result.outline.angle_deg + 7.0).abs() < 0.02);
+//! assert!((result.outline.length_px - 1720.0).abs() < 0.1);
+//! assert_eq!(result.holes.len(), 12);
+//! ```
 
 pub mod change;
 pub mod contours;
