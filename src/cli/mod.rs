@@ -3,8 +3,10 @@
 //!
 //! Exit codes: 0 ok, 1 acceptance thresholds not met, 2 bad input or internal error.
 
+mod analyze;
 mod calibrate;
 mod check;
+mod locate;
 mod render;
 
 use clap::{Parser, Subcommand};
@@ -26,6 +28,10 @@ pub struct Cli {
 pub enum Command {
     /// Validate a frame model or a scenario file; exit 0 if it is good, 2 with the problem if not.
     Check(check::CheckArgs),
+    /// Offline measurement of a frame photo: outer rectangle, holes, timing (JSON with --json).
+    Analyze(analyze::AnalyzeArgs),
+    /// Online location of a frame by edge template matching: mark point p4 and angle θ.
+    Locate(locate::LocateArgs),
     /// Calibrate from measured data (e.g. `calibrate nine-point --points PAIRS.csv`).
     Calibrate(calibrate::CalibrateArgs),
     /// Render a scenario's camera views as PNG files.
@@ -37,6 +43,8 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
     match cli.command {
         None => default_run(),
         Some(Command::Check(args)) => check::run(&args),
+        Some(Command::Analyze(args)) => analyze::run(&args),
+        Some(Command::Locate(args)) => locate::run(&args),
         Some(Command::Calibrate(args)) => calibrate::run(&args),
         Some(Command::Render(args)) => render::run(&args),
     }
