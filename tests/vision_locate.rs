@@ -71,3 +71,53 @@ fn template_round_trips_through_json_and_bad_files_are_refused() {
     std::fs::write(&path, "{\"mm_per_px\": 0.04").unwrap();
     assert!(matches!(Template::load(&path), Err(VisionError::BadTemplate { .. })));
 }
+
+#[test]
+fn clutter_beside_the_frame_does_not_move_the_mark() {
+    // A bright block with its own right-angle corners sits below-right of the frame corner.
+    let (mark, angle) = ([400.4, 300.3], -6.0);
+    let mut img = online_scene(mark, angle, 3.0, 12).render();
+    for y in 420..520 {
+        for x in 520..700 {
+            img.put_pixel(x, y, image::Luma([195]));
+        }
+    }
+    let found = locate(&img, template(), &LocateParams::default()).expect("frame found");
+    assert!((found.mark_px[0] - mark[0]).hypot(found.mark_px[1] - mark[1]) <= 0.1, "{found:?}");
+    assert!((found.theta_deg - angle).abs() <= 0.05);
+}
+
+#[test]
+fn corner_at_the_edge_of_view_is_located_accurately_or_not_at_all() {
+    // Placements where one or both straight sides at p4 leave the image after a few pixels: a
+    // short side may not tilt the corner, so each is either within acceptance or NotFound.
+    for (mark, angle) in [([200.0, 200.0], 5.0), ([175.0, 180.0], -10.0), ([705.0, 530.0], 12.0), ([715.0, 300.0], -14.0), ([400.0, 535.0], 3.0), ([300.0, 170.0], 15.0)] {
+        let scene = online_scene(mark, angle, 3.0, 50);
+        match locate(&scene.render(), template(), &LocateParams::default()) {
+            Ok(f) => {
+                let err = (f.mark_px[0] - mark[0]).hypot(f.mark_px[1] - mark[1]);
+                println!("{mark:?} {angle}°: {err:.4} px, dθ {:.4}°", f.theta_deg - angle);
+                assert!(err <= 0.1 && (f.theta_deg - angle).abs() <= 0.05, "{mark:?} {angle}°: {err} px, θ {}", f.theta_deg);
+            }
+            Err(e) => {
+                println!("{mark:?} {angle}°: {e}");
+                assert!(matches!(e, VisionError::NotFound { .. }), "{e}");
+            }
+        }
+    }
+}
+
+#[test]
+fn occluded_stretch_of_a_side_does_not_move_the_mark() {
+    // A dark block hides 80 px of the bottom side, halfway along its visible part.
+    let (mark, angle) = ([560.2, 380.4], 4.0);
+    let mut img = online_scene(mark, angle, 3.0, 13).render();
+    for y in 330..420 {
+        for x in 200..280 {
+            img.put_pixel(x, y, image::Luma([50]));
+        }
+    }
+    let found = locate(&img, template(), &LocateParams::default()).expect("frame found");
+    let err = (found.mark_px[0] - mark[0]).hypot(found.mark_px[1] - mark[1]);
+    assert!(err <= 0.1 && (found.theta_deg - angle).abs() <= 0.05, "{err} px, θ {}", found.theta_deg);
+}

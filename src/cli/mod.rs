@@ -29,14 +29,14 @@ pub struct Cli {
 pub enum Command {
     /// Validate a frame model or a scenario file; exit 0 if it is good, 2 with the problem if not.
     Check(check::CheckArgs),
-    /// Calibrate from measured data (e.g. `calibrate nine-point --points PAIRS.csv`).
-    Calibrate(calibrate::CalibrateArgs),
-    /// Render a scenario's camera views as PNG files.
-    Render(render::RenderArgs),
     /// Offline measurement of a frame photo: outer rectangle, holes, timing (JSON with --json).
     Analyze(analyze::AnalyzeArgs),
     /// Online location of a frame by edge template matching: mark point p4 and angle θ.
     Locate(locate::LocateArgs),
+    /// Calibrate from measured data (e.g. `calibrate nine-point --points PAIRS.csv`).
+    Calibrate(calibrate::CalibrateArgs),
+    /// Render a scenario's camera views as PNG files.
+    Render(render::RenderArgs),
     /// Run a scenario's trials in the closed loop and report (exit 1 if acceptance is not met).
     Run(run::RunArgs),
 }
@@ -46,10 +46,10 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
     match cli.command {
         None => default_run(),
         Some(Command::Check(args)) => check::run(&args),
-        Some(Command::Calibrate(args)) => calibrate::run(&args),
-        Some(Command::Render(args)) => render::run(&args),
         Some(Command::Analyze(args)) => analyze::run(&args),
         Some(Command::Locate(args)) => locate::run(&args),
+        Some(Command::Calibrate(args)) => calibrate::run(&args),
+        Some(Command::Render(args)) => render::run(&args),
         Some(Command::Run(args)) => run::run(&args),
     }
 }

@@ -1,7 +1,9 @@
 //! Online location of the frame by edge template matching (seed 000 §4.3): a template of the
 //! frame's outline edge near the mark point p4, a truncated-chamfer (partial directed Hausdorff)
-//! score over (u, v, θ) searched coarse-to-fine on a pyramid of distance maps, then a sub-pixel
-//! refinement that fits the two straight sides meeting at p4 and intersects them. Image
+//! score over (u, v, θ) searched coarse-to-fine on a pyramid of distance maps, then sub-pixel and
+//! sub-angle refinement: a Gauss–Newton fit of the template's edge points onto the image edges,
+//! followed, where both straight sides at p4 show enough, by a direct fit of those two sides
+//! (intersected for p4), which does not depend on the template's own error. Image
 //! coordinates: pixel (0, 0) is the centre of the top-left pixel, u right, v down.
 //!
 //! # Template file (JSON)
@@ -129,10 +131,13 @@ pub struct Location {
     pub points_in_view: usize,
 }
 
-/// Distances to the nearest edge pixel (chamfer 3-4, in thirds of a pixel, capped).
+/// Distances to the nearest edge pixel (chamfer 3-4, in thirds of a pixel, capped), stored with a
+/// one-pixel border so the two raster passes need no bounds checks.
 struct DistanceMap {
     width: usize,
     height: usize,
+    /// Row stride of `thirds` (width + 2).
+    stride: usize,
     thirds: Vec<u16>,
 }
 
@@ -140,55 +145,76 @@ impl DistanceMap {
     const CAP: u16 = 3 * 16;
 
     fn new(mask: &[bool], width: usize, height: usize) -> Self {
-        let mut d: Vec<u16> = mask.iter().map(|&m| if m { 0 } else { Self::CAP }).collect();
-        for y in 0..height {
-            for x in 0..width {
-                let i = y * width + x;
-                let mut v = d[i];
-                if x > 0 { v = v.min(d[i - 1] + 3); }
-                if y > 0 {
-                    v = v.min(d[i - width] + 3);
-                    if x > 0 { v = v.min(d[i - width - 1] + 4); }
-                    if x + 1 < width { v = v.min(d[i - width + 1] + 4); }
+        let stride = width + 2;
+        let mut d = vec![Self::CAP; stride * (height + 2)];
+        for (y, row) in mask.chunks_exact(width).enumerate() {
+            for (x, &m) in row.iter().enumerate() {
+                if m {
+                    d[(y + 1) * stride + x + 1] = 0;
                 }
-                d[i] = v.min(Self::CAP);
             }
         }
-        for y in (0..height).rev() {
-            for x in (0..width).rev() {
-                let i = y * width + x;
-                let mut v = d[i];
-                if x + 1 < width { v = v.min(d[i + 1] + 3); }
-                if y + 1 < height {
-                    v = v.min(d[i + width] + 3);
-                    if x + 1 < width { v = v.min(d[i + width + 1] + 4); }
-                    if x > 0 { v = v.min(d[i + width - 1] + 4); }
-                }
-                d[i] = v;
+        // Each raster pass takes the neighbours in the finished row first (a data-parallel
+        // loop over three shifted slices), then runs along the row for the neighbour in it.
+        let from_row = |row: &mut [u16], other: &[u16]| {
+            let (left, centre, right) = (&other[..width], &other[1..=width], &other[2..width + 2]);
+            for (((r, &l), &c), &rt) in row[1..=width].iter_mut().zip(left).zip(centre).zip(right) {
+                *r = (*r).min(c + 3).min(l + 4).min(rt + 4);
+            }
+        };
+        for y in 1..=height {
+            let (done, rest) = d.split_at_mut(y * stride);
+            let row = &mut rest[..stride];
+            from_row(row, &done[(y - 1) * stride..y * stride]);
+            // Values never exceed CAP: every term of the minimum starts from one that is ≤ CAP.
+            let mut previous = row[0];
+            for r in &mut row[1..=width] {
+                previous = (*r).min(previous + 3);
+                *r = previous;
             }
         }
-        Self { width, height, thirds: d }
+        for y in (1..=height).rev() {
+            let (head, done) = d.split_at_mut((y + 1) * stride);
+            let row = &mut head[y * stride..];
+            from_row(row, &done[..stride]);
+            let mut previous = row[width + 1];
+            for r in row[1..=width].iter_mut().rev() {
+                previous = (*r).min(previous + 3);
+                *r = previous;
+            }
+        }
+        Self { width, height, stride, thirds: d }
     }
 
-    /// Half-resolution map of the same edges (an edge anywhere in a 2×2 block).
-    fn downsampled(mask: &[bool], width: usize, height: usize) -> (Vec<bool>, usize, usize) {
-        let (w2, h2) = (width.div_ceil(2), height.div_ceil(2));
-        let mut out = vec![false; w2 * h2];
+    /// Distance at pixel (x, y) in thirds of a pixel, `None` outside the map.
+    #[inline]
+    fn at_pixel(&self, x: i32, y: i32) -> Option<u16> {
+        ((x as u32) < self.width as u32 && (y as u32) < self.height as u32).then(|| self.thirds[(y as usize + 1) * self.stride + x as usize + 1])
+    }
+
+    /// Half-resolution map: the smallest distance in each 2×2 block, halved (distances to the
+    /// edges of the next pyramid level, within rounding).
+    fn halved(&self) -> Self {
+        let (width, height) = (self.width.div_ceil(2), self.height.div_ceil(2));
+        let stride = width + 2;
+        let mut d = vec![Self::CAP; stride * (height + 2)];
         for y in 0..height {
             for x in 0..width {
-                if mask[y * width + x] {
-                    out[(y / 2) * w2 + x / 2] = true;
+                let mut m = Self::CAP;
+                for (yy, xx) in [(2 * y, 2 * x), (2 * y, 2 * x + 1), (2 * y + 1, 2 * x), (2 * y + 1, 2 * x + 1)] {
+                    if yy < self.height && xx < self.width {
+                        m = m.min(self.thirds[(yy + 1) * self.stride + xx + 1]);
+                    }
                 }
+                d[(y + 1) * stride + x + 1] = m / 2;
             }
         }
-        (out, w2, h2)
+        Self { width, height, stride, thirds: d }
     }
 
     /// Distance in thirds of a pixel at the rounded position, `None` outside the map.
-    #[inline]
     fn at(&self, u: f64, v: f64) -> Option<u16> {
-        let (x, y) = ((u + 0.5).floor(), (v + 0.5).floor());
-        (x >= 0.0 && y >= 0.0 && (x as usize) < self.width && (y as usize) < self.height).then(|| self.thirds[y as usize * self.width + x as usize])
+        self.at_pixel((u + 0.5).floor() as i32, (v + 0.5).floor() as i32)
     }
 }
 
@@ -208,11 +234,9 @@ struct Candidate {
 fn chamfer_cost(map: &DistanceMap, offsets: &[[i32; 2]], x: i32, y: i32, min_in_view: usize, cap: u16, bound_mean: f64) -> Option<f64> {
     let (mut sum, mut n) = (0u32, 0usize);
     let limit = (bound_mean * offsets.len() as f64) as u32;
-    let (w, h) = (map.width as u32, map.height as u32);
     for q in offsets {
-        let (px, py) = ((x + q[0]) as u32, (y + q[1]) as u32);
-        if px < w && py < h {
-            sum += map.thirds[py as usize * map.width + px as usize].min(cap) as u32;
+        if let Some(d) = map.at_pixel(x + q[0], y + q[1]) {
+            sum += d.min(cap) as u32;
             n += 1;
             if sum > limit {
                 return None;
@@ -242,16 +266,19 @@ pub fn locate(img: &GrayImage, template: &Template, params: &LocateParams) -> Re
     if !(params.angle_range_deg >= 0.0 && params.angle_range_deg <= 180.0) {
         return Err(VisionError::BadParameter { name: "angle_range_deg", value: params.angle_range_deg.to_string(), expected: "0..=180" });
     }
-    let not_found = |score: f64, reason: String| VisionError::NotFound { score, min_score: params.min_score, reason };
-    let edge_map = edges::canny(img, &params.canny)?;
-    let (w, h) = (img.width() as usize, img.height() as usize);
-    let mut masks = vec![(edge_map.mask.as_raw().iter().map(|&m| m != 0).collect::<Vec<bool>>(), w, h)];
-    const LEVELS: usize = 5;
-    for _ in 1..LEVELS {
-        let (m, lw, lh) = masks.last().expect("level 0");
-        masks.push(DistanceMap::downsampled(m, *lw, *lh));
+    if template.points.len() < 20 {
+        return Err(VisionError::BadParameter { name: "template.points", value: template.points.len().to_string(), expected: "at least 20 points" });
     }
-    let maps: Vec<DistanceMap> = masks.iter().map(|(m, lw, lh)| DistanceMap::new(m, *lw, *lh)).collect();
+    let not_found = |score: f64, reason: String| VisionError::NotFound { score, min_score: params.min_score, reason };
+    let edge_mask = edges::canny_mask(img, &params.canny)?;
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    let edges: Vec<bool> = edge_mask.as_raw().iter().map(|&m| m != 0).collect();
+    const LEVELS: usize = 5;
+    let mut maps = vec![DistanceMap::new(&edges, w, h)];
+    for _ in 1..LEVELS {
+        let next = maps.last().expect("level 0").halved();
+        maps.push(next);
+    }
 
     // Coarse: exhaustive over the top level, mark anywhere in view.
     let top = LEVELS - 1;
@@ -277,7 +304,7 @@ pub fn locate(img: &GrayImage, template: &Template, params: &LocateParams) -> Re
             }
         }
         if candidates.len() > 4096 {
-            candidates.sort_by(|a, b| a.cost.total_cmp(&b.cost));
+            candidates.select_nth_unstable_by(512, |a, b| a.cost.total_cmp(&b.cost));
             candidates.truncate(512);
         }
     }
@@ -295,23 +322,26 @@ pub fn locate(img: &GrayImage, template: &Template, params: &LocateParams) -> Re
         return Err(not_found(0.0, "no pose puts enough template edge in view near image edges".into()));
     }
 
-    // Fine: local search on each finer level around each seed.
+    // Fine: local search on each finer level around each seed: ±2 px below the top level, where
+    // the coarse grid is widest, then ±1 px (the doubled position is off by at most one pixel).
+    let fine_points = thinned(&template.points, 160);
     let mut best: Option<Candidate> = None;
     for seed in seeds {
         let mut c = seed;
         let mut step = angle_step;
         for level in (0..top).rev() {
             let f = (1 << level) as f64;
-            let points = thinned(&template.points, 300);
+            let points = &fine_points;
+            let reach: i32 = if level == top - 1 { 2 } else { 1 };
             let min_in_view = (params.min_points_in_view * points.len() / template.points.len()).max(6);
             step /= 2.0;
             let (u0, v0, t0) = (c.u * 2.0, c.v * 2.0, c.theta);
             c.cost = f64::INFINITY;
             for da in -2..=2 {
                 let theta = t0 + da as f64 * step;
-                let offsets = rotated_offsets(&points, theta, 1.0 / f);
-                for dy in -2..=2 {
-                    for dx in -2..=2 {
+                let offsets = rotated_offsets(points, theta, 1.0 / f);
+                for dy in -reach..=reach {
+                    for dx in -reach..=reach {
                         let (u, v) = (u0 + dx as f64, v0 + dy as f64);
                         if let Some(cost) = chamfer_cost(&maps[level], &offsets, u as i32, v as i32, min_in_view, cap, bound)
                             && cost < c.cost
@@ -352,7 +382,17 @@ pub fn locate(img: &GrayImage, template: &Template, params: &LocateParams) -> Re
     if !inside([pose.u, pose.v]) {
         return Err(not_found(score, "the mark point lies outside the image".into()));
     }
-    let (mark_px, theta) = refine_corner(img, template, [pose.u, pose.v], pose.theta).ok_or_else(|| not_found(score, "a straight side at the mark point is not visible enough to refine".into()))?;
+    // Sub-pixel pose: the whole template fitted onto the image edges, then, where both straight
+    // sides at p4 show enough, their direct fit (independent of the template's own error).
+    let fitted = fit_template(img, template, [pose.u, pose.v], pose.theta);
+    let start = fitted.map_or(([pose.u, pose.v], pose.theta), |f| (f.mark, f.theta));
+    let (mark_px, theta) = match refine_corner(img, template, start.0, start.1) {
+        Some(refined) => refined,
+        None => match fitted {
+            Some(f) if f.rms_px <= MAX_TEMPLATE_RMS_PX && f.points >= MIN_TEMPLATE_FIT_POINTS => (f.mark, f.theta),
+            _ => return Err(not_found(score, "too little of the corner's edge is visible to refine the pose".into())),
+        },
+    };
     if !inside(mark_px) {
         return Err(not_found(score, "the mark point lies outside the image".into()));
     }
@@ -360,8 +400,124 @@ pub fn locate(img: &GrayImage, template: &Template, params: &LocateParams) -> Re
 }
 
 /// Sub-pixel refinement: fits the bottom side (template y = 0, x < −r) and the right side (x = 0,
-/// y < −r) with area-summed edge points and intersects them. Returns the mark and θ (radians).
+/// y < −r) with area-summed edge points and intersects them; a second pass re-centres the scan
+/// windows on the first fit, so a coarse pose that is a few pixels off at the far end of a side
+/// cannot bias the area sums. Returns the mark and θ (radians).
 fn refine_corner(img: &GrayImage, template: &Template, mark: PointPx, theta: f64) -> Option<(PointPx, f64)> {
+    let (mut mark, mut theta) = (mark, theta);
+    for _ in 0..2 {
+        (mark, theta) = fit_corner_sides(img, template, mark, theta)?;
+    }
+    Some((mark, theta))
+}
+
+/// Fewest template points that must take part in the template fit for its pose to be used.
+const MIN_TEMPLATE_FIT_POINTS: usize = 150;
+
+/// Largest RMS residual of the template fit for its pose to be used, px (noise alone gives
+/// about 0.15 px per point with σ = 3 grey levels).
+const MAX_TEMPLATE_RMS_PX: f64 = 0.3;
+
+/// A pose from [`fit_template`].
+#[derive(Debug, Clone, Copy)]
+struct TemplateFit {
+    mark: PointPx,
+    theta: f64,
+    rms_px: f64,
+    points: usize,
+}
+
+/// Least-squares fit of the template's edge points onto the image edges (Gauss–Newton on the pose
+/// (u, v, θ)): each in-view template point is compared with the image edge found along its normal
+/// by area summation of the covered fraction over a ±4 px bilinear profile.
+fn fit_template(img: &GrayImage, template: &Template, mark: PointPx, theta: f64) -> Option<TemplateFit> {
+    const REACH: f64 = 4.0;
+    const STEP: f64 = 0.5;
+    let n = template.points.len();
+    // Unit normals from the neighbouring points (consecutive points are about 1 px apart).
+    let normals: Vec<[f64; 2]> = (0..n)
+        .map(|i| {
+            let (a, b) = (template.points[i.saturating_sub(1)], template.points[(i + 1).min(n - 1)]);
+            let (tx, ty) = (b[0] - a[0], b[1] - a[1]);
+            let len = tx.hypot(ty).max(1e-9);
+            [-ty / len, tx / len]
+        })
+        .collect();
+    let (mut mark, mut theta) = (mark, theta);
+    let margin = REACH + 2.0;
+    let (w, h) = (img.width() as f64 - 1.0 - margin, img.height() as f64 - 1.0 - margin);
+    let mut levels: Option<(f64, f64)> = None;
+    let mut result = None;
+    for _ in 0..6 {
+        let (c, s) = (theta.cos(), theta.sin());
+        let (mut jtj, mut jtr) = (nalgebra::Matrix3::<f64>::zeros(), nalgebra::Vector3::<f64>::zeros());
+        let (mut sum_sq, mut used) = (0.0, 0usize);
+        let mut profiles = Vec::new();
+        for (p, nl) in template.points.iter().zip(&normals) {
+            let q = [mark[0] + c * p[0] - s * p[1], mark[1] + s * p[0] + c * p[1]];
+            if q[0] < margin || q[1] < margin || q[0] > w || q[1] > h {
+                continue;
+            }
+            let nv = [c * nl[0] - s * nl[1], s * nl[0] + c * nl[1]];
+            let steps = (2.0 * REACH / STEP) as usize;
+            let profile: Vec<f64> = (0..=steps).map(|k| super::contours::sample_bilinear(img, [q[0] + (k as f64 * STEP - REACH) * nv[0], q[1] + (k as f64 * STEP - REACH) * nv[1]])).collect();
+            profiles.push((q, nv, profile));
+        }
+        // Levels from the profile ends: bright side and dark side.
+        let (bright, dark) = *levels.get_or_insert_with(|| {
+            let (mut hi, mut lo) = (Vec::new(), Vec::new());
+            for (_, _, pr) in &profiles {
+                let (a, b) = (pr[0], pr[pr.len() - 1]);
+                hi.push(a.max(b));
+                lo.push(a.min(b));
+            }
+            (super::contours::median(&mut hi), super::contours::median(&mut lo))
+        });
+        if bright.is_nan() || dark.is_nan() || bright - dark <= 10.0 {
+            return None;
+        }
+        for (q, nv, pr) in &profiles {
+            let coverage: Vec<f64> = pr.iter().map(|v| (v - dark) / (bright - dark)).collect();
+            let integral = STEP * (coverage.iter().sum::<f64>() - (coverage[0] + coverage[coverage.len() - 1]) / 2.0);
+            // Bright (frame) at −t: the edge sits `integral` past −REACH; bright at +t: before +REACH.
+            let offset = if coverage[0] > coverage[coverage.len() - 1] { integral - REACH } else { REACH - integral };
+            if offset.abs() > REACH - 1.0 {
+                continue;
+            }
+            let lever = [q[0] - mark[0], q[1] - mark[1]];
+            let j = nalgebra::Vector3::new(nv[0], nv[1], nv[0] * -lever[1] + nv[1] * lever[0]);
+            jtj += j * j.transpose();
+            jtr += j * offset;
+            sum_sq += offset * offset;
+            used += 1;
+        }
+        if used < 20 {
+            return None;
+        }
+        let step = jtj.lu().solve(&jtr)?;
+        mark = [mark[0] + step[0], mark[1] + step[1]];
+        theta += step[2];
+        result = Some(TemplateFit { mark, theta, rms_px: (sum_sq / used as f64).sqrt(), points: used });
+        if step[0].hypot(step[1]) < 1e-3 && step[2].abs() < 1e-6 {
+            break;
+        }
+    }
+    result
+}
+
+/// Fewest straight-edge points (one per pixel column or row) each side at p4 needs for the
+/// refinement (the shared direction comes mostly from the longer side).
+const MIN_SIDE_POINTS: usize = 12;
+
+/// Fewest straight-edge points of the longer side, which sets the shared direction: 80 points at
+/// σ ≈ 0.06 px each hold θ to about 0.02°.
+const MIN_LONGER_SIDE_POINTS: usize = 80;
+
+/// Largest RMS distance of a side's edge points from the fitted corner lines, px.
+const MAX_SIDE_RMS_PX: f64 = 0.15;
+
+/// One pass of [`refine_corner`] around the pose (mark, theta).
+fn fit_corner_sides(img: &GrayImage, template: &Template, mark: PointPx, theta: f64) -> Option<(PointPx, f64)> {
     let (c, s) = (theta.cos(), theta.sin());
     let to_image = |p: PointPx| [mark[0] + c * p[0] - s * p[1], mark[1] + s * p[0] + c * p[1]];
     let far = (img.width() + img.height()) as f64;
@@ -372,14 +528,21 @@ fn refine_corner(img: &GrayImage, template: &Template, mark: PointPx, theta: f64
     let (inside_level, outside_level) = offline::levels_across_sides(img, &[bottom, right], inner);
     let inliers = |(a, b): (PointPx, PointPx)| {
         let points = offline::side_edge_points(img, a, b, inner, inside_level, outside_level);
-        if points.len() < 20 {
-            return None;
-        }
-        offline::straight_part_inliers(&points)
+        offline::straight_part_inliers(&points).filter(|kept| kept.len() >= MIN_SIDE_POINTS)
     };
     // The frame is rectangular: fitting both sides with one shared direction keeps a short visible
     // side from tilting the corner.
-    let (bottom_line, right_line) = fit::fit_perpendicular_lines(&inliers(bottom)?, &inliers(right)?)?;
+    let (bottom_points, right_points) = (inliers(bottom)?, inliers(right)?);
+    if bottom_points.len().max(right_points.len()) < MIN_LONGER_SIDE_POINTS {
+        return None;
+    }
+    let (bottom_line, right_line) = fit::fit_perpendicular_lines(&bottom_points, &right_points)?;
+    // Refuse a fit that does not explain both sides to noise level (e.g. arc points taken for a
+    // barely visible side).
+    let rms = |line: &fit::Line, pts: &[PointPx]| (pts.iter().map(|p| line.signed_distance(*p).powi(2)).sum::<f64>() / pts.len() as f64).sqrt();
+    if rms(&bottom_line, &bottom_points) > MAX_SIDE_RMS_PX || rms(&right_line, &right_points) > MAX_SIDE_RMS_PX {
+        return None;
+    }
     let corner = bottom_line.intersect(&right_line)?;
     // Orient the bottom line along +x of the template (towards p4).
     let mut d = bottom_line.direction;
@@ -411,4 +574,34 @@ fn clip_to_image(img: &GrayImage, a: PointPx, b: PointPx) -> Option<(PointPx, Po
     }
     let at = |t: f64| [a[0] + t * d[0], a[1] + t * d[1]];
     (t1 > t0).then(|| (at(t0), at(t1)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn distance_map_matches_brute_force_chamfer_distances() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
+        for _ in 0..20 {
+            let (w, h) = (rng.random_range(1..50usize), rng.random_range(1..40usize));
+            let edges: Vec<bool> = (0..w * h).map(|_| rng.random_bool(0.02)).collect();
+            let map = DistanceMap::new(&edges, w, h);
+            for y in 0..h {
+                for x in 0..w {
+                    // The 3-4 chamfer metric: 4 per diagonal step, 3 per straight step.
+                    let mut expected = DistanceMap::CAP;
+                    for (i, _) in edges.iter().enumerate().filter(|(_, e)| **e) {
+                        let (dx, dy) = ((i % w).abs_diff(x), (i / w).abs_diff(y));
+                        let d = 4 * dx.min(dy) + 3 * (dx.max(dy) - dx.min(dy));
+                        expected = expected.min(d.min(DistanceMap::CAP as usize) as u16);
+                    }
+                    assert_eq!(map.at_pixel(x as i32, y as i32), Some(expected), "({x}, {y}) in {w}x{h}");
+                }
+            }
+            assert_eq!(map.at_pixel(-1, 0), None);
+            assert_eq!(map.at_pixel(w as i32, 0), None);
+        }
+    }
 }
