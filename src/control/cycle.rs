@@ -216,9 +216,11 @@ pub struct Guidance {
 /// Wall-clock time the controller spent, s (not part of any record: it varies run to run).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct StageWall {
+    /// Waiting for camera frames.
+    pub capture_s: f64,
     /// In the online locate.
     pub vision_s: f64,
-    /// In the guidance math and state machine.
+    /// In the guidance math and the state machine (capture and locate excluded).
     pub planning_s: f64,
 }
 
@@ -320,9 +322,11 @@ impl<'s> LoadCycle<'s> {
     /// in the report and end the cycle.
     pub fn step(&mut self, hw: &mut dyn CellHardware) -> Result<(), ControlError> {
         let started = Instant::now();
+        let before = self.report.wall;
         let obs = hw.observe();
         let result = self.advance(hw, &obs);
-        self.report.wall.planning_s += started.elapsed().as_secs_f64();
+        let w = &mut self.report.wall;
+        w.planning_s += started.elapsed().as_secs_f64() - (w.vision_s - before.vision_s) - (w.capture_s - before.capture_s);
         match result {
             Ok(()) => Ok(()),
             Err(Step::Fault(fault)) => {
@@ -389,7 +393,9 @@ impl<'s> LoadCycle<'s> {
             }
             Phase::ToPhoto if in_position => {
                 hw.set_light(true);
+                let exposure = Instant::now();
                 let image = hw.capture(CameraId::Online).map_err(Step::Error);
+                self.report.wall.capture_s += exposure.elapsed().as_secs_f64();
                 hw.set_light(false);
                 let guidance = self.locate_and_plan(&image?)?;
                 self.go(hw, &guidance.p1.at_z(0.0), "P1")?;

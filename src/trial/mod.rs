@@ -202,7 +202,7 @@ impl Twin {
             physics_s,
             render_s,
             vision_s: record.pipeline.wall.vision_s,
-            planning_s: record.pipeline.wall.planning_s - record.pipeline.wall.vision_s - render_s,
+            planning_s: record.pipeline.wall.planning_s,
             total_s: started.elapsed().as_secs_f64(),
         };
         Ok(TrialRun { record, capture, wall })
