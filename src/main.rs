@@ -5,11 +5,6 @@ mod cli;
 use clap::Parser;
 
 fn main() {
-    if std::env::var_os("EGL_PLATFORM").is_none() {
-        // SAFETY: nothing else runs yet; no other thread can be reading the environment. Mesa's
-        // EGL would otherwise probe for a Wayland display that a headless renderer never uses.
-        unsafe { std::env::set_var("EGL_PLATFORM", "surfaceless") };
-    }
     let code = match cli::run(cli::Cli::parse()) {
         Ok(code) => code,
         Err(e) => {
