@@ -1,72 +1,254 @@
-//! `celltwin analyze --image PHOTO.png [--mm-per-px D] [--json]`: the offline measurement of a
-//! frame photo (outer rectangle, holes, per-stage timing), optionally writing an online template.
+//! `celltwin analyze`: the changeover tool. Measures a frame — a photo (`--image`) or a frame
+//! model rendered by the twin's offline camera (`--frame`, TOML or DXF) — with `vision`, and,
+//! when the pixel size is known, plans where the four nozzles go (`grasp`), printing JSON with
+//! `--json`, drawing the plan with `--png`, and writing the plan and its online template with
+//! `--plan-out` for the online cell.
+//!
+//! The plan is made from the measurement only, never from the frame model's hole list.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
+use anyhow::Context;
+use celltwin::control::changeover::{TEMPLATE_EXTENT_PX, grasp_input};
+use celltwin::grasp::{GraspPlan, NozzleSquare, SearchMode, SearchParams, plan_grasp};
+use celltwin::scenario::{FrameModel, Scenario};
+use celltwin::trial::calibrate::{offline_pose, pixel_calibration};
+use celltwin::trial::imaging::Imaging;
+use celltwin::trial::overlay::polyline;
 use celltwin::vision::{self, OfflineParams, OfflineResult, Template};
-use serde_json::{json, Value};
+use image::{GrayImage, Rgb};
+use imageproc::drawing::draw_hollow_circle_mut;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde_json::{Value, json};
 
 /// Arguments of `analyze`.
 #[derive(Debug, clap::Args)]
+#[command(group = clap::ArgGroup::new("input").required(true).args(["image", "frame"]))]
 pub struct AnalyzeArgs {
-    /// Grayscale (or colour, converted to luma) image of the frame on a darker background.
+    /// Grayscale (or colour, converted to luma) photo of the frame on a darker background.
     #[arg(long)]
-    pub image: PathBuf,
-    /// Pixel size of the offline camera, mm/px: adds the measurements in mm.
+    pub image: Option<PathBuf>,
+    /// A frame model (TOML, or a DXF drawing in mm): the twin renders the offline camera's view
+    /// of it, calibrates the pixel size from the drawing's outline (eq. 8) and measures the photo.
+    #[arg(long)]
+    pub frame: Option<PathBuf>,
+    /// Thickness of a DXF frame model, mm (a drawing has none).
+    #[arg(long, default_value_t = celltwin::scenario::dxf::DEFAULT_DXF_THICKNESS_MM)]
+    pub thickness_mm: f64,
+    /// Scenario whose cameras and suction head to use (default: the embedded default scenario).
+    #[arg(long)]
+    pub scenario: Option<PathBuf>,
+    /// Pixel size of the offline camera, mm/px: adds the measurements in mm and plans the grasp.
+    /// With `--frame` it replaces the pixel calibration.
     #[arg(long)]
     pub mm_per_px: Option<f64>,
+    /// The grasp search: `max-clearance` (default: the S = 0 placement farthest from every edge)
+    /// or `paper` (seed 000's breadth-first search, first S = 0 node).
+    #[arg(long, default_value = "max-clearance", value_parser = ["max-clearance", "paper"])]
+    pub search: String,
     /// Print JSON instead of a summary.
     #[arg(long)]
     pub json: bool,
-    /// Write an online template (JSON) of the outline near p4 to this file; needs --mm-per-px and
-    /// --online-mm-per-px.
+    /// Draw the measured outline, holes and planned nozzle cups over the image into this PNG.
+    #[arg(long)]
+    pub png: Option<PathBuf>,
+    /// Write the grasp plan (`plan.json`) and its online locate template (`template.json`) into
+    /// this directory, for the online cell.
+    #[arg(long)]
+    pub plan_out: Option<PathBuf>,
+    /// Write only an online template (JSON) of the outline near p4 to this file; needs
+    /// --mm-per-px and --online-mm-per-px.
     #[arg(long, requires_all = ["mm_per_px", "online_mm_per_px"])]
     pub template_out: Option<PathBuf>,
-    /// Pixel size of the online camera the template is scaled to, mm/px.
+    /// Pixel size of the online camera the template is scaled to, mm/px (default: the
+    /// scenario's online camera as specified).
     #[arg(long)]
     pub online_mm_per_px: Option<f64>,
     /// Extent of the template around p4, online px.
-    #[arg(long, default_value_t = 900.0)]
+    #[arg(long, default_value_t = TEMPLATE_EXTENT_PX)]
     pub template_extent_px: f64,
 }
 
-/// Runs the measurement and prints it.
+/// Runs the measurement (and the plan) and prints it.
 pub fn run(args: &AnalyzeArgs) -> anyhow::Result<i32> {
-    if let Some(d) = args.mm_per_px {
-        anyhow::ensure!(d > 0.0 && d.is_finite(), "--mm-per-px must be a positive number, got {d}");
+    for (name, v) in [("--mm-per-px", args.mm_per_px), ("--online-mm-per-px", args.online_mm_per_px), ("--thickness-mm", Some(args.thickness_mm))] {
+        if let Some(d) = v {
+            anyhow::ensure!(d > 0.0 && d.is_finite(), "{name} must be a positive number, got {d}");
+        }
     }
-    let img = vision::load_gray(&args.image)?;
+    let scenario = match &args.scenario {
+        Some(path) => Scenario::load(path)?,
+        None => Scenario::default_embedded()?,
+    };
+    let (img, mm_per_px, source) = match (&args.image, &args.frame) {
+        (Some(path), _) => (vision::load_gray(path)?, args.mm_per_px, path.clone()),
+        (None, Some(path)) => {
+            let (img, d) = photograph(path, args, &scenario)?;
+            (img, Some(d), path.clone())
+        }
+        (None, None) => unreachable!("clap requires --image or --frame"),
+    };
     let result = vision::analyze(&img, &OfflineParams::default())?;
+    let online_mm_per_px = args.online_mm_per_px.unwrap_or_else(|| scenario.spec.cameras.online.mm_per_px());
+    let plan = match mm_per_px {
+        Some(d) => Some(plan(&result, d, &scenario, &args.search)?),
+        None => None,
+    };
     if let Some(path) = &args.template_out {
-        let (offline, online) = (args.mm_per_px.expect("clap requires it"), args.online_mm_per_px.expect("clap requires it"));
-        Template::from_outline(&result.outline, offline, online, args.template_extent_px)?.save(path)?;
+        let d = mm_per_px.context("--template-out needs the pixel size")?;
+        Template::from_outline(&result.outline, d, online_mm_per_px, args.template_extent_px)?.save(path)?;
     }
-    let report = report_json(&result, args.mm_per_px);
+    let mut report = report_json(&result, mm_per_px);
+    if let (Some(plan), Some(d)) = (&plan, mm_per_px) {
+        report["grasp"] = grasp_json(plan, d, &scenario);
+    }
+    if let Some(dir) = &args.plan_out {
+        let (plan, d) = (plan.as_ref().context("--plan-out needs the pixel size (--mm-per-px or --frame)")?, mm_per_px.unwrap_or(1.0));
+        write_plan(dir, &report, &result, plan, d, online_mm_per_px, args.template_extent_px)?;
+    }
+    if let Some(path) = &args.png {
+        let cups = plan.as_ref().zip(mm_per_px).map(|(p, d)| (p, scenario.spec.suction.nozzle_radius_mm / d));
+        draw(&img, &result, cups, path)?;
+    }
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
-        let o = &result.outline;
-        println!(
-            "{}: outline centre ({:.3}, {:.3}) px, angle {:.4}°, {:.3} x {:.3} px, perimeter {:.2} px; {} holes; {:.1} ms",
-            args.image.display(),
-            o.center_px[0],
-            o.center_px[1],
-            o.angle_deg,
-            o.length_px,
-            o.width_px,
-            o.perimeter_px,
-            result.holes.len(),
-            result.timing_ms.total
-        );
-        for (i, h) in result.holes.iter().enumerate() {
-            let kind = if h.circular { "circle" } else { "enclosing circle" };
-            println!("  hole {}: {kind} centre ({:.3}, {:.3}) px, radius {:.3} px, area {:.1} px²", i + 1, h.center_px[0], h.center_px[1], h.radius_px, h.area_px2);
-        }
+        print_summary(&source, &result, plan.as_ref(), mm_per_px);
     }
-    Ok(0)
+    Ok(match &plan {
+        Some(p) if !p.feasible => 1,
+        _ => 0,
+    })
 }
 
-/// The JSON report: px always, mm when the pixel size is known.
+/// The offline camera's photo of the frame model at `path` on its stand (a seeded pose from the
+/// scenario's seed), and the pixel size: `--mm-per-px`, or eq. 8 over ten photos against the
+/// drawing's outline.
+fn photograph(path: &Path, args: &AnalyzeArgs, scenario: &Scenario) -> anyhow::Result<(GrayImage, f64)> {
+    let model = if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("dxf")) {
+        let opts = celltwin::scenario::dxf::DxfOptions { thickness_mm: args.thickness_mm, ..Default::default() };
+        celltwin::scenario::dxf::load(path, &opts)?
+    } else {
+        FrameModel::load(path)?
+    };
+    let mut scenario = scenario.clone();
+    scenario.frames = vec![model];
+    let imaging = Imaging::new(&scenario)?;
+    let mut rng = ChaCha8Rng::seed_from_u64(scenario.spec.seed);
+    let d = match args.mm_per_px {
+        Some(d) => d,
+        None => pixel_calibration(&scenario, &imaging, 0, &mut rng)?.mean_mm_per_px,
+    };
+    let pose = offline_pose(&mut rng);
+    Ok((imaging.offline_photo(&scenario, 0, pose, &mut rng)?, d))
+}
+
+/// The grasp plan for the measured frame with the scenario's suction head at `d` mm/px.
+fn plan(result: &OfflineResult, d: f64, scenario: &Scenario, search: &str) -> anyhow::Result<GraspPlan> {
+    let s = &scenario.spec.suction;
+    let square = NozzleSquare { pitch: s.pitch_mm / d, radius: s.nozzle_radius_mm / d };
+    let mode = if search == "paper" { SearchMode::Paper } else { SearchMode::MaxClearance };
+    let mut params = SearchParams::new(mode, &square);
+    params.max_rotation_rad = s.adjust_range_deg.to_radians();
+    Ok(plan_grasp(&grasp_input(result), &square, &params)?)
+}
+
+/// The `grasp` object of the report.
+fn grasp_json(p: &GraspPlan, d: f64, scenario: &Scenario) -> Value {
+    let s = &scenario.spec.suction;
+    json!({
+        "search": format!("{:?}", p.mode),
+        "feasible": p.feasible,
+        "center_px": [p.center.x, p.center.y],
+        "center_mm": [p.center.x * d, p.center.y * d],
+        "gamma_deg": p.gamma.to_degrees(),
+        "nozzles_px": p.nozzles.map(|n| [n.x, n.y]),
+        "nozzle_radius_mm": s.nozzle_radius_mm,
+        "pitch_mm": s.pitch_mm,
+        "overlap_area_mm2": p.overlap_area * d * d,
+        "clearance_mm": p.clearance * d,
+        "d_offline_mm": p.d_offline * d,
+        "d_offline_px": p.d_offline,
+        "vartheta_deg": p.vartheta.to_degrees(),
+        "nodes_searched": p.nodes_searched,
+    })
+}
+
+/// `plan.json` (the report with the grasp, and the template's file name) and `template.json`.
+fn write_plan(dir: &Path, report: &Value, result: &OfflineResult, plan: &GraspPlan, d: f64, online_mm_per_px: f64, extent_px: f64) -> anyhow::Result<()> {
+    anyhow::ensure!(plan.feasible, "no placement of the nozzles avoids every hole: no plan written");
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    Template::from_outline(&result.outline, d, online_mm_per_px, extent_px)?.save(&dir.join("template.json"))?;
+    let plan_file = json!({
+        "mm_per_px": d,
+        "online_mm_per_px": online_mm_per_px,
+        "template": "template.json",
+        "outline": report["outline"],
+        "grasp": report["grasp"],
+    });
+    let path = dir.join("plan.json");
+    std::fs::write(&path, serde_json::to_string_pretty(&plan_file)?).with_context(|| format!("cannot write {}", path.display()))?;
+    Ok(())
+}
+
+/// The image with the measured outline (red), its rectangle (yellow), holes (orange) and the
+/// nozzle cups of radius `cups.1` px (green when the plan is feasible, magenta when not).
+fn draw(img: &GrayImage, r: &OfflineResult, cups: Option<(&GraspPlan, f64)>, path: &Path) -> anyhow::Result<()> {
+    let mut rgb = image::DynamicImage::ImageLuma8(img.clone()).to_rgb8();
+    polyline(&mut rgb, &r.outline.contour_px, true, Rgb([255, 40, 40]));
+    polyline(&mut rgb, &r.outline.corners_px, true, Rgb([255, 200, 0]));
+    for h in &r.holes {
+        polyline(&mut rgb, &h.contour_px, true, Rgb([255, 140, 0]));
+    }
+    if let Some((p, radius_px)) = cups {
+        let colour = if p.feasible { Rgb([40, 230, 40]) } else { Rgb([230, 40, 230]) };
+        for n in &p.nozzles {
+            for dr in 0..3 {
+                draw_hollow_circle_mut(&mut rgb, (n.x.round() as i32, n.y.round() as i32), radius_px.round() as i32 + dr, colour);
+            }
+        }
+    }
+    rgb.save(path).with_context(|| format!("cannot write {}", path.display()))?;
+    Ok(())
+}
+
+fn print_summary(source: &Path, result: &OfflineResult, plan: Option<&GraspPlan>, mm_per_px: Option<f64>) {
+    let o = &result.outline;
+    println!(
+        "{}: outline centre ({:.3}, {:.3}) px, angle {:.4}°, {:.3} x {:.3} px, perimeter {:.2} px; {} holes; {:.1} ms",
+        source.display(),
+        o.center_px[0],
+        o.center_px[1],
+        o.angle_deg,
+        o.length_px,
+        o.width_px,
+        o.perimeter_px,
+        result.holes.len(),
+        result.timing_ms.total
+    );
+    for (i, h) in result.holes.iter().enumerate() {
+        let kind = if h.circular { "circle" } else { "enclosing circle" };
+        println!("  hole {}: {kind} centre ({:.3}, {:.3}) px, radius {:.3} px, area {:.1} px²", i + 1, h.center_px[0], h.center_px[1], h.radius_px, h.area_px2);
+    }
+    if let (Some(p), Some(d)) = (plan, mm_per_px) {
+        let verdict = if p.feasible { "all four nozzles on material" } else { "NO placement avoids every hole; best one shown" };
+        println!(
+            "grasp ({:?}): centre ({:.2}, {:.2}) px, γ {:.2}°, overlap {:.3} mm², clearance {:.3} mm, d_offline {:.3} mm, ϑ {:.2}°, {} nodes — {verdict}",
+            p.mode,
+            p.center.x,
+            p.center.y,
+            p.gamma.to_degrees(),
+            p.overlap_area * d * d,
+            p.clearance * d,
+            p.d_offline * d,
+            p.vartheta.to_degrees(),
+            p.nodes_searched
+        );
+    }
+}
+
+/// The report: px always, mm when the pixel size is known.
 fn report_json(r: &OfflineResult, mm_per_px: Option<f64>) -> Value {
     let o = &r.outline;
     let mut report = json!({
@@ -88,6 +270,7 @@ fn report_json(r: &OfflineResult, mm_per_px: Option<f64>) -> Value {
     });
     if let Some(d) = mm_per_px {
         let mm = |p: [f64; 2]| [p[0] * d, p[1] * d];
+        report["mm_per_px"] = json!(d);
         report["outline_mm"] = json!({
             "center_mm": mm(o.center_px),
             "angle_deg": o.angle_deg,

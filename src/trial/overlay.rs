@@ -13,7 +13,8 @@ const DETECTED: Rgb<u8> = Rgb([255, 40, 40]);
 const NOZZLE: Rgb<u8> = Rgb([60, 120, 255]);
 const TRUE_OUTLINE: Rgb<u8> = Rgb([40, 220, 40]);
 
-fn polyline(img: &mut RgbImage, points: &[[f64; 2]], closed: bool, colour: Rgb<u8>) {
+/// Draw a polyline (closed or open) of sub-pixel points.
+pub fn polyline(img: &mut RgbImage, points: &[[f64; 2]], closed: bool, colour: Rgb<u8>) {
     let n = points.len();
     let segments = if closed { n } else { n.saturating_sub(1) };
     for i in 0..segments {
