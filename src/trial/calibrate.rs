@@ -133,3 +133,340 @@ pub fn offline_stability(scenario: &Scenario, imaging: &Imaging, d_p_mm_per_px: 
     }
     Ok(rows)
 }
+
+// ---------------------------------------------------------------------------------------------
+// Hand-eye calibration of the UR5's eye-in-hand camera (issue 5).
+// ---------------------------------------------------------------------------------------------
+
+/// Columns and rows of the hand-eye target's hole grid.
+pub const HAND_EYE_GRID: (usize, usize) = (9, 7);
+/// Hole pitch of the hand-eye target, m.
+pub const HAND_EYE_PITCH_M: f64 = 0.018;
+/// Radius of the grid's holes, m; the marker hole at grid (0, 0) is larger.
+pub const HAND_EYE_HOLE_RADIUS_M: f64 = 0.0025;
+/// Radius of the marker hole (grid point 0, at the target's −x, −y corner), m.
+pub const HAND_EYE_MARKER_RADIUS_M: f64 = 0.004;
+/// Joint encoder noise, σ per joint, rad.
+pub const ENCODER_SIGMA_RAD: f64 = 1e-5;
+/// Stations of the hand-eye calibration.
+pub const HAND_EYE_STATIONS: usize = 12;
+
+/// The eye-in-hand camera the calibration is run with: an RGB-D-like colour camera (a RealSense
+/// D435-class module at 720 × 540: 3.45 µm pixels, 2.76 mm lens, so f = 800 px, about 48° × 37°
+/// field of view), no lens distortion (the pipeline's pinhole model; a real cell undistorts
+/// first), focused at 0.4 m, noise σ 2 grey levels. The scenario's online camera is a 50 mm
+/// telephoto at 1.8 m, which no UR5 can hold over a target, so it is not used here.
+pub fn hand_eye_camera_spec() -> crate::scenario::CameraSpec {
+    crate::scenario::CameraSpec {
+        resolution_px: [720, 540],
+        pixel_pitch_um: 3.45,
+        focal_length_mm: 2.76,
+        working_distance_mm: 400.0,
+        mount: crate::scenario::Mount::Tool,
+        position_mm: [0.0, 0.0, 0.0],
+        yaw_deg: 0.0,
+        noise_sigma: 2.0,
+        k1: 0.0,
+        k2: 0.0,
+        gain: 1.0,
+        defocus_px: 0.0,
+    }
+}
+
+/// The hand-eye target as a frame model: a 0.1 mm photo-etched sheet (thin, so that the hole walls
+/// do not show under tilt) with a 9 × 7 grid of 5 mm holes at 18 mm pitch and one 8 mm marker hole
+/// at the −x, −y corner of the grid. Generated as TOML so it goes through the same parser as any
+/// frame model.
+pub fn hand_eye_target_toml() -> String {
+    let (nx, ny) = HAND_EYE_GRID;
+    let mut s = String::from("name = \"hand-eye target\"\nthickness_mm = 0.1\n[outline]\nkind = \"rounded_rect\"\n");
+    s += &format!("length_mm = {}\nwidth_mm = {}\ncorner_radius_mm = 3.0\n", (nx as f64 + 0.8) * HAND_EYE_PITCH_M * 1e3, (ny as f64 + 0.8) * HAND_EYE_PITCH_M * 1e3);
+    for (k, p) in hand_eye_target_points().iter().enumerate() {
+        let r = if k == 0 { HAND_EYE_MARKER_RADIUS_M } else { HAND_EYE_HOLE_RADIUS_M };
+        s += &format!("[[holes]]\nkind = \"circle\"\ncenter_mm = [{}, {}]\nradius_mm = {}\n", p.x * 1e3, p.y * 1e3, r * 1e3);
+    }
+    s
+}
+
+/// The target's nominal hole centres in its top face's plane (z = 0), m, row by row from the
+/// marker: point `i + nx·j` is at column `i`, row `j`.
+pub fn hand_eye_target_points() -> Vec<nalgebra::Point2<f64>> {
+    let (nx, ny) = HAND_EYE_GRID;
+    (0..ny).flat_map(|j| (0..nx).map(move |i| nalgebra::Point2::new((i as f64 - (nx as f64 - 1.0) / 2.0) * HAND_EYE_PITCH_M, (j as f64 - (ny as f64 - 1.0) / 2.0) * HAND_EYE_PITCH_M))).collect()
+}
+
+/// One hand-eye station, with the truth beside what the pipeline got.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HandEyeStationRun {
+    /// What the pipeline got: flange pose from the encoder readings and the hole centres.
+    pub station: crate::calib::HandEyeStation,
+    /// The true joint angles, rad.
+    pub true_joints: [f64; 6],
+    /// The encoder readings, rad.
+    pub read_joints: [f64; 6],
+    /// RMS over the holes of (corrected detection − true projection of the hole centre), px.
+    pub detection_rms_px: f64,
+    /// The same without the pipeline's perspective (ellipse-centre) correction, px.
+    pub uncorrected_rms_px: f64,
+}
+
+/// The hand-eye calibration and the truth it is scored against.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HandEyeRun {
+    /// The stations.
+    pub stations: Vec<HandEyeStationRun>,
+    /// The pipeline's result.
+    pub estimate: crate::calib::HandEye,
+    /// The true camera-in-flange transform (nominal mount plus the seeded perturbation).
+    pub true_camera_in_flange: Isometry3<f64>,
+    /// The nominal mount (what the drawing says).
+    pub nominal_camera_in_flange: Isometry3<f64>,
+    /// The true target pose in the robot's base frame.
+    pub true_target_in_base: Isometry3<f64>,
+}
+
+impl HandEyeRun {
+    /// Rotation error of the estimate, degrees.
+    pub fn rotation_error_deg(&self) -> f64 {
+        (self.true_camera_in_flange.rotation.inverse() * self.estimate.camera_in_flange.rotation).angle().to_degrees()
+    }
+
+    /// Translation error of the estimate, mm.
+    pub fn translation_error_mm(&self) -> f64 {
+        (self.estimate.camera_in_flange.translation.vector - self.true_camera_in_flange.translation.vector).norm() * 1e3
+    }
+}
+
+/// The nominal camera mount on tool0: 70 mm off the flange axis along flange −y, 35 mm out along
+/// the flange's z, looking along the flange's z, image u along the flange's x.
+pub fn nominal_camera_in_flange() -> Isometry3<f64> {
+    Isometry3::translation(0.0, -0.07, 0.035)
+}
+
+/// A look-at pose in the target frame: the camera at `eye` looking at `aim`, its x axis as near
+/// the target's x as the view direction allows, then rolled by `roll` about the optical axis.
+fn look_at(eye: nalgebra::Vector3<f64>, aim: nalgebra::Vector3<f64>, roll: f64) -> Isometry3<f64> {
+    use nalgebra::{Matrix3, Rotation3, UnitQuaternion};
+    let z = (aim - eye).normalize();
+    let x_ref = Vector3::x();
+    let x = (x_ref - z * x_ref.dot(&z)).normalize();
+    let y = z.cross(&x);
+    let r = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z]));
+    Isometry3::from_parts(nalgebra::Translation3::from(eye), UnitQuaternion::from_rotation_matrix(&r) * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), roll))
+}
+
+/// Issue 5: hand-eye calibration of the UR5's eye-in-hand camera in the twin.
+///
+/// The twin plays the robot and the world: it draws the camera's true mount (the nominal one
+/// plus a few mm and about a degree, seeded), places the hole-grid target on the table in front
+/// of the arm, picks [`HAND_EYE_STATIONS`] stations that look at it from 0.36–0.42 m with tilts of
+/// 20–35° at spread azimuths, solves the UR5's inverse kinematics for each, renders the
+/// camera's view from the true joint angles, and reads the encoders with noise
+/// ([`ENCODER_SIGMA_RAD`]). The pipeline gets only the flange poses from the readings (forward
+/// kinematics), the rendered images, the nominal intrinsics and the target's nominal geometry:
+/// `vision::analyze` finds the holes, [`order_grid`] matches them to the target's points by the
+/// marker hole and a homography, [`correct_ellipse_centres`] removes the perspective offset of
+/// each hole's image centre from its centre's projection, and `calib::calibrate_hand_eye` fits.
+pub fn hand_eye_calibration(scenario: &Scenario, imaging: &Imaging, rng: &mut ChaCha8Rng) -> Result<HandEyeRun, TrialError> {
+    use crate::calib::{HandEyeNoise, HandEyeStation, PinholeIntrinsics, calibrate_hand_eye};
+    use crate::render::{Camera, Instance, Intrinsics, Mesh, RingLight, Scene, Sensor};
+    use crate::scenario::FrameModel;
+    use crate::world::ur5::{forward_kinematics, inverse_kinematics};
+
+    let spec = hand_eye_camera_spec();
+    let model = FrameModel::parse(std::path::Path::new("<hand-eye target>"), &hand_eye_target_toml())?;
+    let mesh = imaging.renderer.upload(&Mesh::frame(&model)?)?;
+    let intrinsics = Intrinsics::from_spec(&spec);
+    let nominal_intrinsics = PinholeIntrinsics { fx_px: intrinsics.fx, fy_px: intrinsics.fy, cx_px: intrinsics.cx, cy_px: intrinsics.cy };
+    let target_m = hand_eye_target_points();
+
+    // Truth: the camera's mount, the base in the cell, the target on the table.
+    let nominal = nominal_camera_in_flange();
+    let mount_t = Vector3::from_fn(|_, _| rng.random_range(-3e-3..=3e-3));
+    let mount_r = Vector3::from_fn(|_, _| rng.random_range(-1.0f64..=1.0).to_radians());
+    let true_x = nominal * Isometry3::new(mount_t, mount_r);
+    let ur5 = &scenario.spec.ur5;
+    let base_in_cell = Isometry3::new(Vector3::new(ur5.base_mm[0], ur5.base_mm[1], ur5.base_mm[2]) * 1e-3, Vector3::z() * ur5.base_yaw_deg.to_radians());
+    let target_in_base = Isometry3::new(Vector3::new(0.45 + rng.random_range(-0.02..=0.02), 0.1 + rng.random_range(-0.02..=0.02), 0.0), Vector3::z() * rng.random_range(-0.3..=0.3));
+    let model_in_target = Isometry3::translation(0.0, 0.0, -model.thickness_m);
+    let light = RingLight::from_spec(&scenario.spec.light, &spec);
+    let sensor = Sensor::from_spec(&spec);
+    let encoder = Normal::new(0.0, ENCODER_SIGMA_RAD).map_err(|e| TrialError::Stuck { what: e.to_string() })?;
+    let radii: Vec<f64> = (0..target_m.len()).map(|k| if k == 0 { HAND_EYE_MARKER_RADIUS_M } else { HAND_EYE_HOLE_RADIUS_M }).collect();
+
+    let mut stations = Vec::with_capacity(HAND_EYE_STATIONS);
+    let mut attempts = 0;
+    while stations.len() < HAND_EYE_STATIONS {
+        attempts += 1;
+        if attempts > 20 * HAND_EYE_STATIONS {
+            return Err(TrialError::Stuck { what: "no reachable hand-eye station found".into() });
+        }
+        let i = stations.len();
+        let azimuth = std::f64::consts::TAU * (i as f64 + rng.random_range(-0.3..=0.3)) / HAND_EYE_STATIONS as f64;
+        let tilt = rng.random_range(20.0f64..=35.0).to_radians();
+        let distance = rng.random_range(0.36..=0.42);
+        let dir = Vector3::new(tilt.sin() * azimuth.cos(), tilt.sin() * azimuth.sin(), tilt.cos());
+        let aim = Vector3::new(rng.random_range(-0.005..=0.005), rng.random_range(-0.005..=0.005), 0.0);
+        let camera_in_target = look_at(aim + dir * distance, aim, rng.random_range(-20.0f64..=20.0).to_radians());
+        let flange = target_in_base * camera_in_target * true_x.inverse();
+        // The arm's configuration nearest to an elbow-up, wrist-down pose.
+        let reference = [0.2, -1.9, 1.9, -1.6, -1.57, 0.0];
+        let Some(q) = inverse_kinematics(&flange, 0.0).into_iter().min_by(|a, b| {
+            let d = |q: &[f64; 6]| q.iter().zip(&reference).map(|(x, r)| (x - r).powi(2)).sum::<f64>();
+            d(a).total_cmp(&d(b))
+        }) else {
+            continue;
+        };
+        let reached = forward_kinematics(&q);
+        let camera = Camera { intrinsics, pose_world_from_camera: base_in_cell * reached * true_x };
+        let scene = Scene { instances: vec![Instance { mesh, pose_world_from_model: base_in_cell * target_in_base * model_in_target, albedo: scenario.spec.light.frame_albedo }], light };
+        let image = imaging.renderer.render(&scene, &camera, &sensor, false, rng)?.image;
+        let read: [f64; 6] = std::array::from_fn(|k| q[k] + encoder.sample(rng));
+
+        // Pipeline side: only the image, the readings and nominal models from here on.
+        let err = |reason: String| TrialError::HandEye { station: i, reason };
+        let measured = analyze(&image, &OfflineParams::default()).map_err(|e| err(e.to_string()))?;
+        let holes: Vec<(nalgebra::Point2<f64>, f64)> = measured.holes.iter().map(|h| (nalgebra::Point2::new(h.centroid_px[0], h.centroid_px[1]), h.area_px2)).collect();
+        let ordered = order_grid(&holes, HAND_EYE_GRID).map_err(err)?;
+        let corrected = correct_ellipse_centres(&nominal_intrinsics, &target_m, &radii, &ordered).map_err(|e| err(e.to_string()))?;
+
+        // Scoring only: the detections against the true projections.
+        let truth_px: Vec<[f64; 2]> = target_m.iter().map(|p| camera.project(&(base_in_cell * target_in_base * nalgebra::Point3::new(p.x, p.y, 0.0))).unwrap_or([f64::NAN; 2])).collect();
+        let rms = |pts: &[nalgebra::Point2<f64>]| (pts.iter().zip(&truth_px).map(|(p, t)| (p.x - t[0]).powi(2) + (p.y - t[1]).powi(2)).sum::<f64>() / pts.len() as f64).sqrt();
+        stations.push(HandEyeStationRun {
+            detection_rms_px: rms(&corrected),
+            uncorrected_rms_px: rms(&ordered),
+            station: HandEyeStation { flange_in_base: forward_kinematics(&read), target_px: corrected },
+            true_joints: q,
+            read_joints: read,
+        });
+    }
+    // Encoder noise of 1e-5 rad per joint moves the flange by ~0.01 mm and ~0.001°.
+    let noise = HandEyeNoise { corner_px: 0.05, robot_mm: 0.01, robot_deg: 0.002 };
+    let pipeline: Vec<HandEyeStation> = stations.iter().map(|s| s.station.clone()).collect();
+    let estimate = calibrate_hand_eye(&nominal_intrinsics, &target_m, &pipeline, &noise).map_err(ControlError::from)?;
+    Ok(HandEyeRun { stations, estimate, true_camera_in_flange: true_x, nominal_camera_in_flange: nominal, true_target_in_base: target_in_base })
+}
+
+/// Match detected holes (image centre, area px²) to a `grid` (columns, rows) target whose point
+/// `i + nx·j` is column `i`, row `j` and whose point 0 is the one marker hole, larger than the
+/// rest: the marker is the largest hole, its two nearest neighbours span the grid's axes (the
+/// one that turns clockwise in the image, v down, is +x: the target's face is seen from the
+/// front), and a homography fitted to the matched holes predicts the others, grown outwards.
+/// Pipeline code: it reads only the detections. Every grid point must be found exactly once.
+pub fn order_grid(holes: &[(nalgebra::Point2<f64>, f64)], grid: (usize, usize)) -> Result<Vec<nalgebra::Point2<f64>>, String> {
+    use nalgebra::Point2;
+    let (nx, ny) = grid;
+    if holes.len() < nx * ny {
+        return Err(format!("{} holes found, the target has {}", holes.len(), nx * ny));
+    }
+    let (m, _) = holes.iter().enumerate().max_by(|a, b| a.1.1.total_cmp(&b.1.1)).ok_or("no holes")?;
+    let origin = holes[m].0;
+    let mut near: Vec<usize> = (0..holes.len()).filter(|&k| k != m).collect();
+    near.sort_by(|&a, &b| (holes[a].0 - origin).norm().total_cmp(&(holes[b].0 - origin).norm()));
+    let (a, b) = (holes[near[0]].0 - origin, holes[near[1]].0 - origin);
+    // Seen from the front, target +x then +y turn the image's way with u × v < 0 (v runs down).
+    let (ex, ey) = if a.x * b.y - a.y * b.x < 0.0 { (a, b) } else { (b, a) };
+    let mut assigned: Vec<Option<usize>> = vec![None; nx * ny];
+    assigned[0] = Some(m);
+    let mut predict: Box<dyn Fn(f64, f64) -> Point2<f64>> = Box::new(move |i, j| origin + ex * i + ey * j);
+    let mut radius = 1.5;
+    loop {
+        let mut changed = false;
+        for j in 0..ny {
+            for i in 0..nx {
+                let g = i + nx * j;
+                if assigned[g].is_some() || (i as f64).hypot(j as f64) > radius {
+                    continue;
+                }
+                let p = predict(i as f64, j as f64);
+                let (k, d) = holes.iter().enumerate().map(|(k, h)| (k, (h.0 - p).norm())).min_by(|x, y| x.1.total_cmp(&y.1)).ok_or("no holes")?;
+                if d < 0.3 * ex.norm().min(ey.norm()) && !assigned.contains(&Some(k)) {
+                    assigned[g] = Some(k);
+                    changed = true;
+                }
+            }
+        }
+        let found: Vec<(Point2<f64>, Point2<f64>)> = assigned.iter().enumerate().filter_map(|(g, k)| k.map(|k| (Point2::new((g % nx) as f64, (g / nx) as f64), holes[k].0))).collect();
+        if found.len() == nx * ny {
+            return Ok(assigned.iter().map(|k| holes[k.unwrap_or(0)].0).collect());
+        }
+        if !changed && radius > (nx as f64).hypot(ny as f64) {
+            return Err(format!("matched {} of {} grid holes", found.len(), nx * ny));
+        }
+        if found.len() >= 4 {
+            let h = grid_homography(&found);
+            predict = Box::new(move |i, j| {
+                let q = h * nalgebra::Vector3::new(i, j, 1.0);
+                Point2::new(q.x / q.z, q.y / q.z)
+            });
+        }
+        radius += 1.5;
+    }
+}
+
+/// Plain DLT homography from grid coordinates to pixels (pixels centred and scaled first).
+fn grid_homography(pairs: &[(nalgebra::Point2<f64>, nalgebra::Point2<f64>)]) -> nalgebra::Matrix3<f64> {
+    use nalgebra::{DMatrix, Matrix3};
+    let n = pairs.len() as f64;
+    let c = pairs.iter().map(|p| p.1.coords).sum::<nalgebra::Vector2<f64>>() / n;
+    let s = pairs.iter().map(|p| (p.1.coords - c).norm()).sum::<f64>() / n;
+    let mut a = DMatrix::zeros(2 * pairs.len(), 9);
+    for (k, (g, p)) in pairs.iter().enumerate() {
+        let (u, v) = ((p.x - c.x) / s, (p.y - c.y) / s);
+        let x = [g.x, g.y, 1.0];
+        for q in 0..3 {
+            a[(2 * k, q)] = x[q];
+            a[(2 * k, 6 + q)] = -u * x[q];
+            a[(2 * k + 1, 3 + q)] = x[q];
+            a[(2 * k + 1, 6 + q)] = -v * x[q];
+        }
+    }
+    let svd = (a.transpose() * &a).symmetric_eigen();
+    let (k, _) = svd.eigenvalues.iter().enumerate().min_by(|x, y| x.1.total_cmp(y.1)).unwrap_or((0, &0.0));
+    let h = svd.eigenvectors.column(k);
+    let hn = Matrix3::new(h[0], h[1], h[2], h[3], h[4], h[5], h[6], h[7], h[8]);
+    Matrix3::new(s, 0.0, c.x, 0.0, s, c.y, 0.0, 0.0, 1.0) * hn
+}
+
+/// Samples of a hole's rim used to predict its image's centre.
+const RIM_SAMPLES: usize = 360;
+
+/// Perspective correction of hole centres: a circle's image is an ellipse whose centre is not the
+/// image of the circle's centre. Estimate the target's pose from the detections, predict for each
+/// hole (nominal centre `target_m[k]`, radius `radii_m[k]`) the offset of its image's area
+/// centroid from its centre's projection, subtract it, and repeat once with the corrected points.
+/// Pipeline code: nominal intrinsics and geometry, and the pose it estimates itself.
+pub fn correct_ellipse_centres(intrinsics: &crate::calib::PinholeIntrinsics, target_m: &[nalgebra::Point2<f64>], radii_m: &[f64], detected_px: &[nalgebra::Point2<f64>]) -> Result<Vec<nalgebra::Point2<f64>>, crate::calib::CalibError> {
+    use nalgebra::{Point2, Point3};
+    let mut corrected = detected_px.to_vec();
+    for _ in 0..2 {
+        let pose = crate::calib::estimate_target_pose(intrinsics, target_m, &corrected)?.target_in_camera;
+        for (k, (c, r)) in target_m.iter().zip(radii_m).enumerate() {
+            let rim: Vec<Point2<f64>> = (0..RIM_SAMPLES)
+                .filter_map(|s| {
+                    let t = std::f64::consts::TAU * s as f64 / RIM_SAMPLES as f64;
+                    intrinsics.project(&(pose * Point3::new(c.x + r * t.cos(), c.y + r * t.sin(), 0.0)))
+                })
+                .collect();
+            let (Some(centroid), Some(centre)) = (polygon_centroid(&rim), intrinsics.project(&(pose * Point3::new(c.x, c.y, 0.0)))) else {
+                continue;
+            };
+            corrected[k] = detected_px[k] - (centroid - centre);
+        }
+    }
+    Ok(corrected)
+}
+
+/// Area centroid of a closed polygon.
+fn polygon_centroid(p: &[nalgebra::Point2<f64>]) -> Option<nalgebra::Point2<f64>> {
+    let (mut a, mut cx, mut cy) = (0.0, 0.0, 0.0);
+    for k in 0..p.len() {
+        let (p0, p1) = (p[k], p[(k + 1) % p.len()]);
+        let w = p0.x * p1.y - p1.x * p0.y;
+        a += w;
+        cx += (p0.x + p1.x) * w;
+        cy += (p0.y + p1.y) * w;
+    }
+    (a.abs() > 1e-12).then(|| nalgebra::Point2::new(cx / (3.0 * a), cy / (3.0 * a)))
+}

@@ -59,6 +59,14 @@ pub enum TrialError {
         /// What the vision said.
         reason: String,
     },
+    /// A hand-eye calibration photo could not be measured.
+    #[error("hand-eye calibration, station {station}: {reason}")]
+    HandEye {
+        /// Which station.
+        station: usize,
+        /// What the vision said.
+        reason: String,
+    },
     /// The simulation did not reach a state it waited for.
     #[error("stuck: {what}")]
     Stuck {
