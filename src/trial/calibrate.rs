@@ -1,6 +1,7 @@
 //! The cell's calibrations performed in the twin by the paper's procedures (§4.4, §5.3.2): the
 //! offline pixel calibration from photos of a frame (Table 8) and the nine-point calibration of
-//! the online camera (Table 9). The twin plays the technician — it places the target and jogs the
+//! the online camera (Table 9); and the hand-eye calibration of the UR5's eye-in-hand camera from
+//! rendered views of a hole-grid target (issue 5, [`hand_eye_calibration`]). The twin plays the technician — it places the target and jogs the
 //! nozzle's laser onto it, with the alignment noise a person has — while the pipeline measures the
 //! photos and fits the calibrations.
 
@@ -208,6 +209,8 @@ pub struct HandEyeStationRun {
     pub detection_rms_px: f64,
     /// The same without the pipeline's perspective (ellipse-centre) correction, px.
     pub uncorrected_rms_px: f64,
+    /// The largest perspective correction the pipeline applied to a hole centre, px.
+    pub ellipse_correction_max_px: f64,
 }
 
 /// The hand-eye calibration and the truth it is scored against.
@@ -336,6 +339,7 @@ pub fn hand_eye_calibration(scenario: &Scenario, imaging: &Imaging, rng: &mut Ch
         stations.push(HandEyeStationRun {
             detection_rms_px: rms(&corrected),
             uncorrected_rms_px: rms(&ordered),
+            ellipse_correction_max_px: ordered.iter().zip(&corrected).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max),
             station: HandEyeStation { flange_in_base: forward_kinematics(&read), target_px: corrected },
             true_joints: q,
             read_joints: read,
