@@ -1,9 +1,10 @@
 //! The cell's calibrations performed in the twin by the paper's procedures (§4.4, §5.3.2): the
 //! offline pixel calibration from photos of a frame (Table 8) and the nine-point calibration of
 //! the online camera (Table 9); and the hand-eye calibration of the UR5's eye-in-hand camera from
-//! rendered views of a hole-grid target (issue 5, [`hand_eye_calibration`]). The twin plays the technician — it places the target and jogs the
-//! nozzle's laser onto it, with the alignment noise a person has — while the pipeline measures the
-//! photos and fits the calibrations.
+//! rendered views of a hole-grid target (issue 5, [`hand_eye_calibration`]). The twin plays the
+//! technician — it places the target and jogs the nozzle's laser onto it, with the alignment noise
+//! a person has, or drives the arm — while the pipeline measures the photos and fits the
+//! calibrations.
 
 use nalgebra::{Isometry3, Vector3};
 use rand::Rng;
