@@ -1,12 +1,15 @@
 //! celltwin: a digital twin of vision-guided pick cells on phone-assembly lines.
 //!
 //! The modules follow the data flow (see ARCHITECTURE.md):
-//! `scenario` → `world` → `render` → `vision` / `calib` / `grasp` → (control, trial, metrics).
+//! `scenario` → `world` → `render` → `vision` / `calib` / `grasp` → (control, trial, metrics)
+//! → `sweep` (many trials) → `report`.
 
 pub mod calib;
 pub mod geom;
 pub mod grasp;
 pub mod render;
+pub mod report;
 pub mod scenario;
+pub mod sweep;
 pub mod vision;
 pub mod world;

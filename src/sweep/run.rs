@@ -1,0 +1,115 @@
+//! Running a sweep: the trials of one shard on J threads sharing one runner, every finished trial
+//! appended to `trials.jsonl` by a single writer as soon as it arrives.
+
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use super::store::{self, Appender, Manifest};
+use super::{Plan, Shard, SweepError, TrialRecord, TrialRunner};
+
+/// How to run a sweep.
+#[derive(Debug, Clone, Copy)]
+pub struct SweepOptions {
+    /// Worker threads (at least 1).
+    pub jobs: usize,
+    /// The slice of the plan to run.
+    pub shard: Shard,
+    /// Keep the trials already in the directory and run only the others.
+    pub resume: bool,
+}
+
+/// Where a running sweep stands, for progress displays.
+#[derive(Debug, Clone, Copy)]
+pub struct Progress {
+    /// Trials finished in this run.
+    pub done: u64,
+    /// Trials this run has to do (its shard less those resumed).
+    pub total: u64,
+    /// Failed trials among `done`.
+    pub failed: u64,
+    /// Time since the run started.
+    pub elapsed: Duration,
+}
+
+impl Progress {
+    /// Estimated time left at the rate so far.
+    pub fn eta(&self) -> Option<Duration> {
+        (self.done > 0).then(|| self.elapsed.mul_f64((self.total - self.done) as f64 / self.done as f64))
+    }
+}
+
+/// What a run did.
+#[derive(Debug, Clone, Copy)]
+pub struct RunStats {
+    /// Trials run now.
+    pub ran: u64,
+    /// Trials of the shard already in the directory (resumed).
+    pub resumed: u64,
+    /// Wall-clock time of the run.
+    pub wall: Duration,
+}
+
+/// Run the plan's trials of `opts.shard` into `dir` and sort `trials.jsonl` by trial id when all
+/// have finished. `progress` is called on the calling thread after every trial. On a runner error
+/// the workers stop, the trials finished so far stay in the directory (so `resume` can continue),
+/// and the error is returned.
+pub fn run<R: TrialRunner>(plan: &Plan, runner: &R, dir: &Path, opts: &SweepOptions, progress: &mut dyn FnMut(&Progress)) -> Result<RunStats, SweepError> {
+    let start = Instant::now();
+    let manifest = Manifest { plan: plan.clone(), shard: opts.shard };
+    let scenarios = plan.scenarios()?;
+    let done = store::prepare(dir, &manifest, opts.resume)?;
+    let todo: Vec<u64> = (0..plan.trial_count()).filter(|&id| opts.shard.contains(id) && !done.contains(&id)).collect();
+    let mut appender = Appender::open(dir)?;
+    let next = AtomicUsize::new(0);
+    let stop = AtomicBool::new(false);
+    let mut status = Progress { done: 0, total: todo.len() as u64, failed: 0, elapsed: Duration::ZERO };
+    let mut first_error = None;
+    std::thread::scope(|s| {
+        let (tx, rx) = mpsc::channel::<Result<TrialRecord, SweepError>>();
+        for _ in 0..opts.jobs.max(1) {
+            let tx = tx.clone();
+            let (todo, next, stop, scenarios) = (&todo, &next, &stop, &scenarios);
+            s.spawn(move || {
+                while !stop.load(Ordering::Relaxed) {
+                    let Some(&trial_id) = todo.get(next.fetch_add(1, Ordering::Relaxed)) else { break };
+                    let (point, seed, trial) = plan.locate(trial_id).expect("the ids to do are in the plan");
+                    let mut scenario = scenarios[point.id as usize].clone();
+                    scenario.spec.seed = seed;
+                    let result = runner
+                        .run(&scenario, trial)
+                        .map(|outcome| TrialRecord { trial_id, point: point.id, seed, trial, outcome, render: None })
+                        .map_err(|source| SweepError::Runner { trial_id, source });
+                    if tx.send(result).is_err() {
+                        break;
+                    }
+                }
+            });
+        }
+        drop(tx);
+        for result in rx {
+            let written = result.and_then(|rec| {
+                let failed = !rec.outcome.success;
+                appender.append(rec).map(|()| failed)
+            });
+            match written {
+                Ok(failed) => {
+                    status.done += 1;
+                    status.failed += u64::from(failed);
+                    status.elapsed = start.elapsed();
+                    progress(&status);
+                }
+                Err(e) => {
+                    stop.store(true, Ordering::Relaxed);
+                    first_error.get_or_insert(e);
+                }
+            }
+        }
+    });
+    if let Some(e) = first_error {
+        return Err(e);
+    }
+    store::sort_trials(dir)?;
+    Ok(RunStats { ran: status.done, resumed: done.len() as u64, wall: start.elapsed() })
+}

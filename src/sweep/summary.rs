@@ -1,0 +1,211 @@
+//! Per grid point summaries of a sweep's records, judged against each point's acceptance
+//! thresholds, written as `summary.json` and `summary.csv`.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::fs;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use super::{Plan, SweepError, TrialRecord, files, io, read_manifest, read_records};
+
+/// Statistics of the absolute values of an error.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ErrorStats {
+    /// Largest |error|.
+    pub max: f64,
+    /// Mean |error|.
+    pub mean: f64,
+    /// Standard deviation of |error| (population).
+    pub std: f64,
+    /// 95th percentile of |error| (nearest rank).
+    pub p95: f64,
+    /// 99th percentile of |error| (nearest rank).
+    pub p99: f64,
+}
+
+impl ErrorStats {
+    /// The statistics of `values` (taken in absolute value); `None` when there are none.
+    pub fn of(values: impl Iterator<Item = f64>) -> Option<ErrorStats> {
+        let mut v: Vec<f64> = values.map(f64::abs).collect();
+        if v.is_empty() {
+            return None;
+        }
+        let n = v.len() as f64;
+        let mean = v.iter().sum::<f64>() / n;
+        let std = (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n).sqrt();
+        v.sort_by(f64::total_cmp);
+        let rank = |q: f64| v[((q * n).ceil() as usize).clamp(1, v.len()) - 1];
+        Some(ErrorStats { max: v[v.len() - 1], mean, std, p95: rank(0.95), p99: rank(0.99) })
+    }
+}
+
+/// One grid point's results.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PointSummary {
+    /// The grid point's id.
+    pub point: u32,
+    /// Its scenario's name.
+    pub scenario: String,
+    /// Its assignments `(key, value)`.
+    pub set: Vec<(String, String)>,
+    /// Trials planned for the point.
+    pub planned: u64,
+    /// Trials found.
+    pub trials: u64,
+    /// Successful trials.
+    pub successes: u64,
+    /// `successes / trials` (0 with no trials).
+    pub success_rate: f64,
+    /// Place error along x over the successful trials, mm.
+    pub place_error_mm_x: Option<ErrorStats>,
+    /// Place error along y over the successful trials, mm.
+    pub place_error_mm_y: Option<ErrorStats>,
+    /// Angle place error over the successful trials, degrees.
+    pub place_error_deg: Option<ErrorStats>,
+    /// Mean simulated cycle time, s.
+    pub cycle_s_mean: Option<f64>,
+    /// Failed trials by class.
+    pub failures: BTreeMap<String, u64>,
+    /// Whether the acceptance thresholds are met (over the trials found).
+    pub accepted: bool,
+    /// The thresholds that are not met, in words; empty when accepted.
+    pub problems: Vec<String>,
+}
+
+impl PointSummary {
+    /// `key=value, ...`, or `defaults` when the grid has no axis.
+    pub fn label(&self) -> String {
+        if self.set.is_empty() { "defaults".to_string() } else { self.set.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(", ") }
+    }
+}
+
+/// A sweep's results, grid point by grid point.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// Trials planned (the whole plan, every shard).
+    pub planned: u64,
+    /// Trials found.
+    pub trials: u64,
+    /// Whether every grid point meets its acceptance.
+    pub accepted: bool,
+    /// The grid points, by id.
+    pub points: Vec<PointSummary>,
+}
+
+impl Summary {
+    /// Whether the records cover the whole plan.
+    pub fn complete(&self) -> bool {
+        self.trials == self.planned
+    }
+}
+
+/// Summarise `records` (any order) against the plan's points.
+pub fn summarise(plan: &Plan, records: &[TrialRecord]) -> Summary {
+    let mut by_point: Vec<Vec<&TrialRecord>> = vec![Vec::new(); plan.points.len()];
+    for r in records {
+        if let Some(v) = by_point.get_mut(r.point as usize) {
+            v.push(r);
+        }
+    }
+    let points: Vec<PointSummary> = plan
+        .points
+        .iter()
+        .zip(by_point.iter_mut())
+        .map(|(p, recs)| {
+            recs.sort_by_key(|r| r.trial_id);
+            let ok: Vec<_> = recs.iter().filter(|r| r.outcome.success).map(|r| &r.outcome).collect();
+            let trials = recs.len() as u64;
+            let successes = ok.len() as u64;
+            let success_rate = if trials == 0 { 0.0 } else { successes as f64 / trials as f64 };
+            let mut failures = BTreeMap::new();
+            for r in recs.iter().filter(|r| !r.outcome.success) {
+                *failures.entry(r.outcome.failure.clone().unwrap_or_else(|| "unclassified".into())).or_insert(0) += 1;
+            }
+            let cycles: Vec<f64> = recs.iter().filter_map(|r| r.outcome.cycle_s).collect();
+            let x = ErrorStats::of(ok.iter().filter_map(|o| o.place_error_mm_x));
+            let y = ErrorStats::of(ok.iter().filter_map(|o| o.place_error_mm_y));
+            let deg = ErrorStats::of(ok.iter().filter_map(|o| o.place_error_deg));
+            let a = &p.acceptance;
+            let mut problems = Vec::new();
+            if trials == 0 {
+                problems.push("no trials".to_string());
+            } else if success_rate < a.min_success_rate {
+                problems.push(format!("success rate {:.2} % below {:.2} %", 100.0 * success_rate, 100.0 * a.min_success_rate));
+            }
+            for (axis, s, limit, unit) in [("x", x, a.max_place_error_mm, "mm"), ("y", y, a.max_place_error_mm, "mm"), ("angle", deg, a.max_place_error_deg, "°")] {
+                if let Some(s) = s.filter(|s| s.max > limit) {
+                    problems.push(format!("max {axis} place error {:.3} {unit} above {limit} {unit}", s.max));
+                }
+            }
+            if !failures.is_empty() && !problems.is_empty() {
+                problems.push(format!("failures: {}", failures.iter().map(|(k, n)| format!("{k} ×{n}")).collect::<Vec<_>>().join(", ")));
+            }
+            PointSummary {
+                point: p.id,
+                scenario: p.name.clone(),
+                set: p.set.clone(),
+                planned: plan.point_trials(p),
+                trials,
+                successes,
+                success_rate,
+                place_error_mm_x: x,
+                place_error_mm_y: y,
+                place_error_deg: deg,
+                cycle_s_mean: (!cycles.is_empty()).then(|| cycles.iter().sum::<f64>() / cycles.len() as f64),
+                failures,
+                accepted: problems.is_empty(),
+                problems,
+            }
+        })
+        .collect();
+    Summary { planned: plan.trial_count(), trials: records.len() as u64, accepted: points.iter().all(|p| p.accepted), points }
+}
+
+/// Summarise a sweep directory's records and write `summary.json` and `summary.csv` into it.
+pub fn write_summary(dir: &Path) -> Result<Summary, SweepError> {
+    let plan = read_manifest(dir)?.plan;
+    let summary = summarise(&plan, &read_records(dir)?);
+    let json = dir.join(files::SUMMARY_JSON);
+    fs::write(&json, serde_json::to_string_pretty(&summary).expect("a summary serialises") + "\n").map_err(io(&json))?;
+    let csv = dir.join(files::SUMMARY_CSV);
+    fs::write(&csv, summary_csv(&plan, &summary)).map_err(io(&csv))?;
+    Ok(summary)
+}
+
+/// The CSV: one row per grid point, one column per swept key.
+fn summary_csv(plan: &Plan, summary: &Summary) -> String {
+    let mut out = String::from("point,scenario");
+    for a in &plan.axes {
+        write!(out, ",{}", csv_field(&a.key)).unwrap();
+    }
+    out.push_str(",planned,trials,successes,success_rate");
+    for e in ["place_error_mm_x", "place_error_mm_y", "place_error_deg"] {
+        for s in ["max", "mean", "std", "p95", "p99"] {
+            write!(out, ",{e}_{s}").unwrap();
+        }
+    }
+    out.push_str(",cycle_s_mean,failures,accepted,problems\n");
+    let num = |v: Option<f64>| v.map_or(String::new(), |v| v.to_string());
+    for p in &summary.points {
+        write!(out, "{},{}", p.point, csv_field(&p.scenario)).unwrap();
+        for (_, v) in &p.set {
+            write!(out, ",{}", csv_field(v)).unwrap();
+        }
+        write!(out, ",{},{},{},{}", p.planned, p.trials, p.successes, p.success_rate).unwrap();
+        for s in [p.place_error_mm_x, p.place_error_mm_y, p.place_error_deg] {
+            for f in [|s: ErrorStats| s.max, |s: ErrorStats| s.mean, |s: ErrorStats| s.std, |s: ErrorStats| s.p95, |s: ErrorStats| s.p99] {
+                write!(out, ",{}", num(s.map(f))).unwrap();
+            }
+        }
+        let failures = p.failures.iter().map(|(k, n)| format!("{k}:{n}")).collect::<Vec<_>>().join(";");
+        writeln!(out, ",{},{},{},{}", num(p.cycle_s_mean), csv_field(&failures), p.accepted, csv_field(&p.problems.join("; "))).unwrap();
+    }
+    out
+}
+
+/// Quote a CSV field when it needs it.
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n']) { format!("\"{}\"", s.replace('"', "\"\"")) } else { s.to_string() }
+}
