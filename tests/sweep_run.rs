@@ -1,0 +1,217 @@
+//! The sweep's mechanics, driven by a stand-in runner (not the closed loop): threads, resume after a
+//! kill, shards and merging, summaries, JUnit and the HTML report.
+
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use celltwin::scenario::Scenario;
+use celltwin::sweep::{self, Axis, Plan, ScenarioSource, Shard, SweepError, SweepOptions, TrialOutcome, TrialRunner, files};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// A deterministic stand-in for the closed loop, for testing the sweep machinery only: it draws a
+/// placement from the scenario's play with the trial's seeded RNG, fails a rotation beyond the
+/// suction cups' range or an error beyond tolerance, and returns a small PNG for each failure.
+struct TestRunner;
+
+impl TrialRunner for TestRunner {
+    fn run(&self, s: &Scenario, trial: u64) -> Result<TrialOutcome, Box<dyn std::error::Error + Send + Sync>> {
+        let mut rng = ChaCha8Rng::seed_from_u64(s.spec.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ trial);
+        let p = &s.spec.placement;
+        let (dx, dy) = (rng.random_range(-p.offset_mm..=p.offset_mm), rng.random_range(-p.offset_mm..=p.offset_mm));
+        let angle = rng.random_range(-p.angle_deg..=p.angle_deg);
+        let (ex, ey, ea) = (0.1 * dx + rng.random_range(-0.05..0.05), 0.1 * dy + rng.random_range(-0.05..0.05), 0.02 * angle);
+        let tol = &s.spec.acceptance;
+        let failure = if angle.abs() > s.spec.suction.adjust_range_deg {
+            Some(("rotation_beyond_adjust_range", format!("rotated {angle:.1}° beyond ±{}°", s.spec.suction.adjust_range_deg)))
+        } else if ex.abs() > tol.place_tolerance_mm || ey.abs() > tol.place_tolerance_mm {
+            Some(("placed_out_of_tolerance", format!("placed {ex:.2}, {ey:.2} mm off")))
+        } else {
+            None
+        };
+        let placed = failure.as_ref().is_none_or(|(c, _)| *c == "placed_out_of_tolerance");
+        let render_png = failure.as_ref().map(|_| {
+            let img = image::GrayImage::from_fn(8, 6, |u, v| image::Luma([((u * 31 + v * 17) % 256) as u8]));
+            let mut png = Vec::new();
+            img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png).unwrap();
+            png
+        });
+        Ok(TrialOutcome {
+            success: failure.is_none(),
+            failure: failure.as_ref().map(|(c, _)| c.to_string()),
+            cause: failure.map(|(_, why)| why),
+            place_error_mm_x: placed.then_some(ex),
+            place_error_mm_y: placed.then_some(ey),
+            place_error_deg: placed.then_some(ea),
+            cycle_s: Some(4.0 + 0.01 * angle.abs()),
+            placement_dx_mm: dx,
+            placement_dy_mm: dy,
+            placement_angle_deg: angle,
+            extra: [("frame".to_string(), serde_json::json!(s.spec.frames[(trial as usize) % s.spec.frames.len()]))].into_iter().collect(),
+            render_png,
+        })
+    }
+}
+
+/// Fails with an internal error once `left` trials have run, like a sweep killed halfway.
+struct StopsAfter {
+    left: AtomicU64,
+}
+
+impl TrialRunner for StopsAfter {
+    fn run(&self, s: &Scenario, trial: u64) -> Result<TrialOutcome, Box<dyn std::error::Error + Send + Sync>> {
+        if self.left.fetch_update(Ordering::SeqCst, Ordering::SeqCst, |n| n.checked_sub(1)).is_err() {
+            return Err("killed".into());
+        }
+        TestRunner.run(s, trial)
+    }
+}
+
+fn plan_of(sets: &[&str]) -> Plan {
+    let src = ScenarioSource::read(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/default.toml")).unwrap();
+    let axes: Vec<Axis> = sets.iter().map(|a| a.parse().unwrap()).collect();
+    Plan::new(vec![src], axes, 3).unwrap()
+}
+
+/// A grid of 3 × 2 points, 3 seeds × 7 trials each: 126 trials, some failing.
+fn grid() -> Plan {
+    plan_of(&["placement.angle_deg=2,10,30", "placement.offset_mm=3,12", "trials=7"])
+}
+
+fn opts(jobs: usize, shard: Shard, resume: bool) -> SweepOptions {
+    SweepOptions { jobs, shard, resume }
+}
+
+fn run(plan: &Plan, runner: &impl TrialRunner, dir: &Path, o: SweepOptions) -> Result<sweep::RunStats, SweepError> {
+    sweep::run(plan, runner, dir, &o, &mut |_| {})
+}
+
+fn read(dir: &Path, name: &str) -> String {
+    fs::read_to_string(dir.join(name)).unwrap()
+}
+
+fn sorted_lines(text: &str) -> Vec<String> {
+    let mut lines: Vec<(u64, String)> = text.lines().map(|l| (serde_json::from_str::<serde_json::Value>(l).unwrap()["trial_id"].as_u64().unwrap(), l.to_string())).collect();
+    lines.sort();
+    lines.into_iter().map(|(_, l)| l).collect()
+}
+
+#[test]
+fn one_and_two_threads_give_identical_results() {
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let plan = grid();
+    let stats = run(&plan, &TestRunner, a.path(), opts(1, Shard::ALL, false)).unwrap();
+    assert_eq!(stats.ran, 126);
+    run(&plan, &TestRunner, b.path(), opts(2, Shard::ALL, false)).unwrap();
+    let sa = sweep::write_summary(a.path()).unwrap();
+    sweep::write_summary(b.path()).unwrap();
+    for f in [files::TRIALS, files::SUMMARY_JSON, files::SUMMARY_CSV, files::MANIFEST] {
+        assert_eq!(read(a.path(), f), read(b.path(), f), "{f}");
+    }
+    let ids: Vec<u64> = read(a.path(), files::TRIALS).lines().map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()["trial_id"].as_u64().unwrap()).collect();
+    assert_eq!(ids, (0..126).collect::<Vec<_>>(), "a finished run's trials.jsonl is sorted by trial id");
+    assert!(sa.points.iter().any(|p| !p.failures.is_empty()) && sa.points.iter().any(|p| p.failures.is_empty()));
+}
+
+#[test]
+fn a_killed_sweep_keeps_what_finished_and_resumes_to_the_uninterrupted_result() {
+    let (whole, cut) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let plan = grid();
+    run(&plan, &TestRunner, whole.path(), opts(2, Shard::ALL, false)).unwrap();
+    let killed = run(&plan, &StopsAfter { left: AtomicU64::new(63) }, cut.path(), opts(2, Shard::ALL, false)).unwrap_err();
+    assert!(matches!(killed, SweepError::Runner { .. }), "{killed}");
+    let trials = cut.path().join(files::TRIALS);
+    let kept = read(cut.path(), files::TRIALS);
+    assert_eq!(kept.lines().count(), 63, "every finished trial was flushed");
+    // a kill in the middle of a write leaves a torn last line
+    let torn = kept.len() - kept.lines().last().unwrap().len() / 2 - 1;
+    fs::write(&trials, &kept.as_bytes()[..torn]).unwrap();
+    let refused = run(&plan, &TestRunner, cut.path(), opts(2, Shard::ALL, false)).unwrap_err();
+    assert!(matches!(refused, SweepError::OutputInUse { .. }), "without --resume results are never overwritten: {refused}");
+    let stats = run(&plan, &TestRunner, cut.path(), opts(2, Shard::ALL, true)).unwrap();
+    assert_eq!((stats.resumed, stats.ran), (62, 64));
+    assert_eq!(read(cut.path(), files::TRIALS), read(whole.path(), files::TRIALS));
+    let other = plan_of(&["placement.angle_deg=2,10", "trials=7"]);
+    let e = run(&other, &TestRunner, cut.path(), opts(2, Shard::ALL, true)).unwrap_err();
+    assert!(e.to_string().contains("different sweep"), "{e}");
+}
+
+#[test]
+fn four_shards_merged_equal_the_unsharded_sweep() {
+    let root = tempfile::tempdir().unwrap();
+    let plan = grid();
+    let whole = root.path().join("whole");
+    run(&plan, &TestRunner, &whole, opts(2, Shard::ALL, false)).unwrap();
+    sweep::write_summary(&whole).unwrap();
+    let shards: Vec<PathBuf> = (1..=4).map(|k| root.path().join(format!("shard-{k}"))).collect();
+    for (k, dir) in shards.iter().enumerate() {
+        let stats = run(&plan, &TestRunner, dir, opts(1, Shard::new(k as u32 + 1, 4).unwrap(), false)).unwrap();
+        assert!((31..=32).contains(&stats.ran), "shard {k}: {}", stats.ran);
+    }
+    let merged = root.path().join("merged");
+    let (_, missing) = sweep::merge(&shards[..3], &merged).unwrap();
+    assert_eq!(missing, 31, "a merge that lacks a shard says how many trials are missing");
+    fs::remove_dir_all(&merged).unwrap();
+    let (_, missing) = sweep::merge(&shards, &merged).unwrap();
+    assert_eq!(missing, 0);
+    sweep::write_summary(&merged).unwrap();
+    let all: Vec<String> = shards.iter().flat_map(|d| read(d, files::TRIALS).lines().map(str::to_string).collect::<Vec<_>>()).collect();
+    assert_eq!(sorted_lines(&all.join("\n")), sorted_lines(&read(&whole, files::TRIALS)));
+    for f in [files::TRIALS, files::SUMMARY_JSON, files::SUMMARY_CSV, files::MANIFEST] {
+        assert_eq!(read(&merged, f), read(&whole, f), "{f}");
+    }
+    let renders = |d: &Path| fs::read_dir(d.join(files::RENDERS)).unwrap().count();
+    assert!(renders(&whole) > 0);
+    assert_eq!(renders(&merged), renders(&whole));
+    let other = root.path().join("other");
+    run(&plan_of(&["placement.angle_deg=2", "trials=7"]), &TestRunner, &other, opts(1, Shard::ALL, false)).unwrap();
+    let e = sweep::merge(&[shards[0].clone(), other], &root.path().join("bad")).unwrap_err();
+    assert!(matches!(e, SweepError::Mismatch { .. }), "{e}");
+}
+
+#[test]
+fn junit_xml_is_well_formed_with_one_case_per_point_failed_below_acceptance() {
+    let dir = tempfile::tempdir().unwrap();
+    let plan = grid();
+    run(&plan, &TestRunner, dir.path(), opts(2, Shard::ALL, false)).unwrap();
+    let summary = sweep::write_summary(dir.path()).unwrap();
+    assert!(!summary.accepted);
+    let xml = sweep::junit_xml(&summary);
+    let mut reader = quick_xml::Reader::from_str(&xml);
+    let (mut cases, mut failures, mut messages) = (0, 0, Vec::new());
+    loop {
+        match reader.read_event().unwrap() {
+            quick_xml::events::Event::Eof => break,
+            quick_xml::events::Event::Start(e) | quick_xml::events::Event::Empty(e) => match e.name().as_ref() {
+                b"testcase" => cases += 1,
+                b"failure" => {
+                    failures += 1;
+                    messages.push(e.try_get_attribute("message").unwrap().unwrap().unescape_value().unwrap().to_string());
+                }
+                _ => {}
+            },
+            _ => {}
+        }
+    }
+    assert_eq!(cases, plan.points.len());
+    assert_eq!(failures, summary.points.iter().filter(|p| !p.accepted).count());
+    assert!(failures > 0 && failures < cases);
+    assert!(messages.iter().any(|m| m.contains("success rate") && m.contains("rotation_beyond_adjust_range")), "{messages:?}");
+}
+
+#[test]
+fn the_report_is_one_html_file_with_its_plots_renders_and_scenario() {
+    let dir = tempfile::tempdir().unwrap();
+    run(&grid(), &TestRunner, dir.path(), opts(2, Shard::ALL, false)).unwrap();
+    let html = celltwin::report::report_html(dir.path()).unwrap();
+    assert!(html.starts_with("<!DOCTYPE html>") && html.trim_end().ends_with("</html>"));
+    for title in ["Place error x", "Place error y", "Place error angle", "Place error vs placement offset", "Angle error vs placement angle", "Success vs placement.angle_deg", "Success vs placement.offset_mm"] {
+        assert!(html.contains(&format!("<title>{title}</title>")), "plot {title}");
+    }
+    assert!(html.matches("<svg").count() >= 7 && html.matches("class=\"bar\"").count() > 10 && html.matches("class=\"dot\"").count() > 100);
+    assert!(html.contains("<h3>rotation_beyond_adjust_range</h3>"));
+    assert!(html.contains("src=\"data:image/png;base64,iVBORw0KGgo"), "renders are inlined as PNG data URIs");
+    assert!(html.contains("[cameras.online]"), "the scenario's text");
+    assert!(!html.contains("http://") || html.matches("http://").count() == html.matches("http://www.w3.org/2000/svg").count(), "no network reference");
+}
