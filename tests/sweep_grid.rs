@@ -87,3 +87,19 @@ fn the_shard_comes_from_a_kubernetes_or_slurm_array_environment() {
         assert!(Shard::from_env(env(bad)).is_err(), "{bad:?}");
     }
 }
+
+#[test]
+fn the_sweep_command_rejects_bad_input_with_exit_2_and_a_clear_message() {
+    let scenario = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/default.toml");
+    for (args, expected) in [
+        (&["--set", "placement.angle_dg=2,5"][..], "did you mean `placement.angle_deg`"),
+        (&["--set", "placement.angle_deg=2,500"], "field `placement.angle_deg`: 500 is out of range"),
+        (&["--set", "placement.angle_deg"], "there is no `=`"),
+        (&["--shard", "5/4"], "K must be between 1 and N"),
+    ] {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_celltwin")).arg("sweep").arg(&scenario).args(args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(expected), "{args:?}: {err}");
+    }
+}

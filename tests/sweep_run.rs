@@ -215,3 +215,24 @@ fn the_report_is_one_html_file_with_its_plots_renders_and_scenario() {
     assert!(html.contains("[cameras.online]"), "the scenario's text");
     assert!(!html.contains("http://") || html.matches("http://").count() == html.matches("http://www.w3.org/2000/svg").count(), "no network reference");
 }
+
+#[test]
+fn the_merge_and_report_commands_write_junit_and_html_and_exit_1_on_failed_acceptance() {
+    let root = tempfile::tempdir().unwrap();
+    let plan = grid();
+    let shards: Vec<PathBuf> = (1..=2).map(|k| root.path().join(format!("shard-{k}"))).collect();
+    for (k, dir) in shards.iter().enumerate() {
+        run(&plan, &TestRunner, dir, opts(1, Shard::new(k as u32 + 1, 2).unwrap(), false)).unwrap();
+    }
+    let (merged, junit) = (root.path().join("merged"), root.path().join("junit.xml"));
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_celltwin")).arg("merge").args(&shards).arg("--out").arg(&merged).arg("--junit").arg(&junit).output().unwrap();
+    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("NOT MET"));
+    assert!(read(root.path(), "junit.xml").contains("<failure type=\"acceptance\""));
+    assert!(merged.join(files::SUMMARY_CSV).exists());
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_celltwin")).arg("report").arg(&merged).output().unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(read(&merged, "report.html").contains("<svg"));
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_celltwin")).arg("merge").arg(&shards[0]).arg("--out").arg(&merged).output().unwrap();
+    assert_eq!(out.status.code(), Some(2), "merging into a directory with results is refused");
+}

@@ -5,6 +5,9 @@
 
 mod calibrate;
 mod check;
+mod merge;
+mod report;
+mod sweep;
 
 use clap::{Parser, Subcommand};
 
@@ -27,6 +30,12 @@ pub enum Command {
     Check(check::CheckArgs),
     /// Calibrate from measured data (e.g. `calibrate nine-point --points PAIRS.csv`).
     Calibrate(calibrate::CalibrateArgs),
+    /// Sweep scenarios over a grid of `--set` values and seeds; exit 1 if an acceptance fails.
+    Sweep(sweep::SweepArgs),
+    /// Merge sweep shard directories into one result set.
+    Merge(merge::MergeArgs),
+    /// Write a sweep directory's self-contained HTML report.
+    Report(report::ReportArgs),
 }
 
 /// Run the command line; returns the process exit code.
@@ -35,6 +44,9 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
         None => default_run(),
         Some(Command::Check(args)) => check::run(&args),
         Some(Command::Calibrate(args)) => calibrate::run(&args),
+        Some(Command::Sweep(args)) => sweep::run(&args),
+        Some(Command::Merge(args)) => merge::run(&args),
+        Some(Command::Report(args)) => report::run(&args),
     }
 }
 

@@ -22,19 +22,19 @@ pub enum ReportError {
     #[error(transparent)]
     Sweep(#[from] SweepError),
     /// A file cannot be read or written.
-    #[error("{}: {source}", path.display())]
+    #[error("{}: {error}", path.display())]
     Io {
         /// The file.
         path: PathBuf,
         /// The OS error.
-        source: std::io::Error,
+        error: std::io::Error,
     },
 }
 
 /// Write the report of sweep directory `dir` to `out`.
 pub fn write_report(dir: &Path, out: &Path) -> Result<(), ReportError> {
     let html = report_html(dir)?;
-    std::fs::write(out, html).map_err(|source| ReportError::Io { path: out.to_path_buf(), source })
+    std::fs::write(out, html).map_err(|error| ReportError::Io { path: out.to_path_buf(), error })
 }
 
 /// The report of sweep directory `dir` as one HTML document.
@@ -148,7 +148,7 @@ fn failures(h: &mut String, dir: &Path, summary: &Summary, records: &[TrialRecor
             write!(h, "<figure>").unwrap();
             if let Some(rel) = &r.render {
                 let path = dir.join(rel);
-                let png = std::fs::read(&path).map_err(|source| ReportError::Io { path, source })?;
+                let png = std::fs::read(&path).map_err(|error| ReportError::Io { path, error })?;
                 write!(h, "<img alt=\"trial {}\" src=\"data:image/png;base64,{}\">", r.trial_id, base64::engine::general_purpose::STANDARD.encode(png)).unwrap();
             }
             write!(h, "<figcaption>trial {} (point {}: {}, seed {}, trial {}): {}</figcaption></figure>", r.trial_id, r.point, escape(&label), r.seed, r.trial, escape(r.outcome.cause.as_deref().unwrap_or(""))).unwrap();

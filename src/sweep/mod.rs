@@ -177,20 +177,20 @@ pub enum SweepError {
         problem: String,
     },
     /// The runner failed (an internal error, not a failed trial).
-    #[error("trial {trial_id}: the runner failed: {source}")]
+    #[error("trial {trial_id}: the runner failed: {error}")]
     Runner {
         /// The trial.
         trial_id: u64,
         /// The runner's error.
-        source: Box<dyn std::error::Error + Send + Sync>,
+        error: Box<dyn std::error::Error + Send + Sync>,
     },
     /// Reading or writing a file failed.
-    #[error("{}: {source}", path.display())]
+    #[error("{}: {error}", path.display())]
     Io {
         /// The file.
         path: PathBuf,
         /// The OS error.
-        source: std::io::Error,
+        error: std::io::Error,
     },
 }
 
@@ -200,5 +200,5 @@ fn suggest(s: &[String]) -> String {
 
 /// Wrap an I/O error with its path.
 fn io(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> SweepError + '_ {
-    move |source| SweepError::Io { path: path.to_path_buf(), source }
+    move |error| SweepError::Io { path: path.to_path_buf(), error }
 }

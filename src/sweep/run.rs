@@ -80,7 +80,7 @@ pub fn run<R: TrialRunner>(plan: &Plan, runner: &R, dir: &Path, opts: &SweepOpti
                     let result = runner
                         .run(&scenario, trial)
                         .map(|outcome| TrialRecord { trial_id, point: point.id, seed, trial, outcome, render: None })
-                        .map_err(|source| SweepError::Runner { trial_id, source });
+                        .map_err(|error| SweepError::Runner { trial_id, error });
                     if tx.send(result).is_err() {
                         break;
                     }
