@@ -174,11 +174,11 @@ pub fn write_summary(dir: &Path) -> Result<Summary, SweepError> {
     Ok(summary)
 }
 
-/// The CSV: one row per grid point, one column per swept key.
+/// The CSV: one row per grid point, one column `set:KEY` per swept key.
 fn summary_csv(plan: &Plan, summary: &Summary) -> String {
     let mut out = String::from("point,scenario");
     for a in &plan.axes {
-        write!(out, ",{}", csv_field(&a.key)).unwrap();
+        write!(out, ",{}", csv_field(&format!("set:{}", a.key))).unwrap();
     }
     out.push_str(",planned,trials,successes,success_rate");
     for e in ["place_error_mm_x", "place_error_mm_y", "place_error_deg"] {
