@@ -71,6 +71,13 @@ fn shards_k_of_n_partition_the_trials_exactly() {
         for id in 0..100u64 {
             assert_eq!(shards.iter().filter(|s| s.contains(id)).count(), 1, "trial {id} of {n} shards");
         }
+        for total in [0, 1, 7, 100] {
+            assert_eq!(shards.iter().map(|s| s.len_of(total)).sum::<u64>(), total);
+            for s in &shards {
+                let ids: Vec<u64> = (0..).map(|k| s.nth_id(k)).take_while(|&id| id < total).collect();
+                assert_eq!(ids, (0..total).filter(|&id| s.contains(id)).collect::<Vec<_>>());
+            }
+        }
     }
     for bad in ["0/4", "5/4", "1/0", "2", "a/b"] {
         assert!(matches!(bad.parse::<Shard>(), Err(SweepError::BadShard { .. })), "{bad}");

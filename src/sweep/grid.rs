@@ -124,7 +124,7 @@ impl Plan {
     /// Expand the grid and validate every point's scenario.
     pub fn new(scenarios: Vec<ScenarioSource>, axes: Vec<Axis>, seeds: u32) -> Result<Plan, SweepError> {
         if seeds == 0 {
-            return Err(SweepError::BadSet { arg: "--seeds 0".into(), problem: "at least one seed is needed".into() });
+            return Err(SweepError::BadPlan { problem: "--seeds must be at least 1".into() });
         }
         let mut points = Vec::new();
         let mut next_id = 0u64;
@@ -143,7 +143,7 @@ impl Plan {
                     rest /= axis.values.len();
                 }
                 let s = point_scenario(src, &base, &set)?;
-                let id = u32::try_from(points.len()).map_err(|_| SweepError::BadSet { arg: "--set".into(), problem: "the grid has more than 2^32 points".into() })?;
+                let id = u32::try_from(points.len()).map_err(|_| SweepError::BadPlan { problem: "the grid has more than 2^32 points".into() })?;
                 points.push(GridPoint { id, scenario: si as u32, name: s.spec.name.clone(), set, seed: s.spec.seed, trials: s.spec.trials, first_trial_id: next_id, acceptance: s.spec.acceptance.clone() });
                 next_id += u64::from(seeds) * u64::from(s.spec.trials);
             }

@@ -83,7 +83,8 @@ pub struct TrialOutcome {
     pub placement_dy_mm: f64,
     /// The true placement angle from nominal, degrees.
     pub placement_angle_deg: f64,
-    /// Anything else the trial records (measurements, decisions, truth), kept as written.
+    /// Anything else the trial records (measurements, decisions, truth), kept as written; its keys
+    /// must differ from the typed fields' and [`TrialRecord`]'s.
     #[serde(flatten)]
     pub extra: serde_json::Map<String, serde_json::Value>,
     /// A PNG render to keep under `renders/` (not part of the record itself).
@@ -129,6 +130,12 @@ pub enum SweepError {
         /// Valid keys close to it, closest first.
         suggestions: Vec<String>,
     },
+    /// The plan is impossible (no seeds, too many points).
+    #[error("{problem}")]
+    BadPlan {
+        /// What is wrong.
+        problem: String,
+    },
     /// A scenario file is bad.
     #[error(transparent)]
     Scenario(#[from] InputError),
@@ -159,12 +166,12 @@ pub enum SweepError {
         problem: String,
     },
     /// A file of a sweep directory is malformed.
-    #[error("{}:{line}: {problem}", path.display())]
+    #[error("{}{}: {problem}", path.display(), line.map_or(String::new(), |l| format!(":{l}")))]
     Corrupt {
         /// The file.
         path: PathBuf,
-        /// 1-based line (0 when the whole file is concerned).
-        line: usize,
+        /// 1-based line, when one line is concerned.
+        line: Option<usize>,
         /// What is wrong.
         problem: String,
     },

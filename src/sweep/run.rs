@@ -2,7 +2,7 @@
 //! appended to `trials.jsonl` by a single writer as soon as it arrives.
 
 use std::path::Path;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
@@ -60,20 +60,29 @@ pub fn run<R: TrialRunner>(plan: &Plan, runner: &R, dir: &Path, opts: &SweepOpti
     let manifest = Manifest { plan: plan.clone(), shard: opts.shard };
     let scenarios = plan.scenarios()?;
     let done = store::prepare(dir, &manifest, opts.resume)?;
-    let todo: Vec<u64> = (0..plan.trial_count()).filter(|&id| opts.shard.contains(id) && !done.contains(&id)).collect();
+    let total = plan.trial_count();
+    let shard = opts.shard;
+    // `prepare` checked that the ids done are all in the shard
+    let todo = shard.len_of(total) - done.len() as u64;
     let mut appender = Appender::open(dir)?;
-    let next = AtomicUsize::new(0);
+    let next = AtomicU64::new(0);
     let stop = AtomicBool::new(false);
-    let mut status = Progress { done: 0, total: todo.len() as u64, failed: 0, elapsed: Duration::ZERO };
+    let mut status = Progress { done: 0, total: todo, failed: 0, elapsed: Duration::ZERO };
     let mut first_error = None;
     std::thread::scope(|s| {
         let (tx, rx) = mpsc::channel::<Result<TrialRecord, SweepError>>();
         for _ in 0..opts.jobs.max(1) {
             let tx = tx.clone();
-            let (todo, next, stop, scenarios) = (&todo, &next, &stop, &scenarios);
+            let (done, next, stop, scenarios) = (&done, &next, &stop, &scenarios);
             s.spawn(move || {
                 while !stop.load(Ordering::Relaxed) {
-                    let Some(&trial_id) = todo.get(next.fetch_add(1, Ordering::Relaxed)) else { break };
+                    let trial_id = shard.nth_id(next.fetch_add(1, Ordering::Relaxed));
+                    if trial_id >= total {
+                        break;
+                    }
+                    if done.contains(&trial_id) {
+                        continue;
+                    }
                     let (point, seed, trial) = plan.locate(trial_id).expect("the ids to do are in the plan");
                     let mut scenario = scenarios[point.id as usize].clone();
                     scenario.spec.seed = seed;

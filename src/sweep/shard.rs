@@ -35,6 +35,16 @@ impl Shard {
         trial_id % u64::from(self.count) == u64::from(self.index - 1)
     }
 
+    /// How many of the ids `0..total` are in this slice.
+    pub fn len_of(&self, total: u64) -> u64 {
+        total.saturating_sub(u64::from(self.index - 1)).div_ceil(u64::from(self.count))
+    }
+
+    /// The `k`-th id of this slice, `index − 1 + k·count` (which may be beyond the plan).
+    pub fn nth_id(&self, k: u64) -> u64 {
+        u64::from(self.index - 1) + k * u64::from(self.count)
+    }
+
     /// The shard from the environment of an array job: `JOB_COMPLETION_INDEX` (Kubernetes Indexed
     /// Job, 0-based) or `SLURM_ARRAY_TASK_ID` (less `SLURM_ARRAY_TASK_MIN`, so `--array=1-4` works
     /// too); the count from `SLURM_ARRAY_TASK_COUNT` or `CELLTWIN_SHARD_COUNT` (set it to the Job's

@@ -36,7 +36,7 @@ pub fn render_path(trial_id: u64) -> String {
 pub fn read_manifest(dir: &Path) -> Result<Manifest, SweepError> {
     let path = dir.join(files::MANIFEST);
     let text = fs::read_to_string(&path).map_err(io(&path))?;
-    serde_json::from_str(&text).map_err(|e| SweepError::Corrupt { path, line: e.line(), problem: e.to_string() })
+    serde_json::from_str(&text).map_err(|e| SweepError::Corrupt { path, line: Some(e.line()), problem: e.to_string() })
 }
 
 fn write_manifest(dir: &Path, m: &Manifest) -> Result<(), SweepError> {
@@ -54,10 +54,10 @@ fn read_lines(path: &Path) -> Result<(Vec<(TrialRecord, String)>, usize), SweepE
         Err(e) => return Err(io(path)(e)),
     };
     let complete = bytes.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
-    let text = std::str::from_utf8(&bytes[..complete]).map_err(|e| SweepError::Corrupt { path: path.to_path_buf(), line: 0, problem: e.to_string() })?;
+    let text = std::str::from_utf8(&bytes[..complete]).map_err(|e| SweepError::Corrupt { path: path.to_path_buf(), line: None, problem: e.to_string() })?;
     let mut out = Vec::new();
     for (i, line) in text.lines().enumerate() {
-        let rec = serde_json::from_str(line).map_err(|e| SweepError::Corrupt { path: path.to_path_buf(), line: i + 1, problem: e.to_string() })?;
+        let rec = serde_json::from_str(line).map_err(|e| SweepError::Corrupt { path: path.to_path_buf(), line: Some(i + 1), problem: e.to_string() })?;
         out.push((rec, line.to_string()));
     }
     Ok((out, complete))
@@ -81,7 +81,7 @@ fn check_ids<'a>(path: &Path, m: &Manifest, ids: impl Iterator<Item = &'a TrialR
             Some(_) if !seen.insert(r.trial_id) => "appears twice",
             Some(_) => continue,
         };
-        return Err(SweepError::Corrupt { path: path.to_path_buf(), line: 0, problem: format!("trial {} {problem}", r.trial_id) });
+        return Err(SweepError::Corrupt { path: path.to_path_buf(), line: None, problem: format!("trial {} {problem}", r.trial_id) });
     }
     Ok(())
 }

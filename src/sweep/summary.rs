@@ -26,9 +26,9 @@ pub struct ErrorStats {
 }
 
 impl ErrorStats {
-    /// The statistics of `values` (taken in absolute value); `None` when there are none.
+    /// The statistics of the finite `values` (taken in absolute value); `None` when there are none.
     pub fn of(values: impl Iterator<Item = f64>) -> Option<ErrorStats> {
-        let mut v: Vec<f64> = values.map(f64::abs).collect();
+        let mut v: Vec<f64> = values.filter(|x| x.is_finite()).map(f64::abs).collect();
         if v.is_empty() {
             return None;
         }
