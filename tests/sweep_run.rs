@@ -3,10 +3,11 @@
 
 use std::fs;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use celltwin::scenario::Scenario;
-use celltwin::sweep::{self, Axis, Plan, ScenarioSource, Shard, SweepError, SweepOptions, TrialOutcome, TrialRunner, files};
+use celltwin::sweep::{self, Axis, Plan, RunnerError, ScenarioSource, Shard, SweepError, SweepOptions, TrialOutcome, TrialRunner, files};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -16,7 +17,13 @@ use rand_chacha::ChaCha8Rng;
 struct TestRunner;
 
 impl TrialRunner for TestRunner {
-    fn run(&self, s: &Scenario, trial: u64) -> Result<TrialOutcome, Box<dyn std::error::Error + Send + Sync>> {
+    type Prepared = Scenario;
+
+    fn prepare(&self, s: &Scenario) -> Result<Scenario, RunnerError> {
+        Ok(s.clone())
+    }
+
+    fn run(&self, s: &Scenario, trial: u64) -> Result<TrialOutcome, RunnerError> {
         let mut rng = ChaCha8Rng::seed_from_u64(s.spec.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ trial);
         let p = &s.spec.placement;
         let (dx, dy) = (rng.random_range(-p.offset_mm..=p.offset_mm), rng.random_range(-p.offset_mm..=p.offset_mm));
@@ -60,11 +67,52 @@ struct StopsAfter {
 }
 
 impl TrialRunner for StopsAfter {
-    fn run(&self, s: &Scenario, trial: u64) -> Result<TrialOutcome, Box<dyn std::error::Error + Send + Sync>> {
+    type Prepared = Scenario;
+
+    fn prepare(&self, s: &Scenario) -> Result<Scenario, RunnerError> {
+        Ok(s.clone())
+    }
+
+    fn run(&self, s: &Scenario, trial: u64) -> Result<TrialOutcome, RunnerError> {
         if self.left.fetch_update(Ordering::SeqCst, Ordering::SeqCst, |n| n.checked_sub(1)).is_err() {
             return Err("killed".into());
         }
         TestRunner.run(s, trial)
+    }
+}
+
+/// Counts the prepared states built and alive at once.
+#[derive(Default)]
+struct CountsPrepared {
+    built: AtomicU64,
+    alive: Arc<AtomicU64>,
+    max_alive: Arc<AtomicU64>,
+}
+
+/// A prepared state that counts itself alive until dropped.
+struct Counted {
+    scenario: Scenario,
+    alive: Arc<AtomicU64>,
+}
+
+impl Drop for Counted {
+    fn drop(&mut self) {
+        self.alive.fetch_sub(1, Ordering::SeqCst);
+    }
+}
+
+impl TrialRunner for CountsPrepared {
+    type Prepared = Counted;
+
+    fn prepare(&self, s: &Scenario) -> Result<Counted, RunnerError> {
+        self.built.fetch_add(1, Ordering::SeqCst);
+        let now = self.alive.fetch_add(1, Ordering::SeqCst) + 1;
+        self.max_alive.fetch_max(now, Ordering::SeqCst);
+        Ok(Counted { scenario: s.clone(), alive: Arc::clone(&self.alive) })
+    }
+
+    fn run(&self, p: &Counted, trial: u64) -> Result<TrialOutcome, RunnerError> {
+        TestRunner.run(&p.scenario, trial)
     }
 }
 
@@ -112,6 +160,19 @@ fn one_and_two_threads_give_identical_results() {
     let ids: Vec<u64> = read(a.path(), files::TRIALS).lines().map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()["trial_id"].as_u64().unwrap()).collect();
     assert_eq!(ids, (0..126).collect::<Vec<_>>(), "a finished run's trials.jsonl is sorted by trial id");
     assert!(sa.points.iter().any(|p| !p.failures.is_empty()) && sa.points.iter().any(|p| p.failures.is_empty()));
+}
+
+#[test]
+fn each_scenario_instance_is_prepared_once_and_dropped_when_its_trials_are_done() {
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let plan = grid();
+    let counting = CountsPrepared::default();
+    run(&plan, &counting, a.path(), opts(2, Shard::ALL, false)).unwrap();
+    assert_eq!(counting.built.load(Ordering::SeqCst), 6 * 3, "one per grid point × seed replica");
+    assert!(counting.max_alive.load(Ordering::SeqCst) <= 3, "at most jobs + 1 alive: {}", counting.max_alive.load(Ordering::SeqCst));
+    assert_eq!(counting.alive.load(Ordering::SeqCst), 0);
+    run(&plan, &TestRunner, b.path(), opts(2, Shard::ALL, false)).unwrap();
+    assert_eq!(read(a.path(), files::TRIALS), read(b.path(), files::TRIALS));
 }
 
 #[test]

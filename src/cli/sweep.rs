@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use celltwin::scenario::Scenario;
-use celltwin::sweep::{self, Axis, Plan, Progress, ScenarioSource, Shard, SweepOptions, TrialOutcome, TrialRunner};
+use celltwin::sweep::{self, Axis, Plan, Progress, RunnerError, ScenarioSource, Shard, SweepOptions, TrialOutcome, TrialRunner};
 
 /// Arguments of `sweep`.
 #[derive(Debug, clap::Args)]
@@ -54,7 +54,13 @@ impl ClosedLoop {
 }
 
 impl TrialRunner for ClosedLoop {
-    fn run(&self, _: &Scenario, _: u64) -> Result<TrialOutcome, Box<dyn std::error::Error + Send + Sync>> {
+    type Prepared = ();
+
+    fn prepare(&self, _: &Scenario) -> Result<(), RunnerError> {
+        match *self {}
+    }
+
+    fn run(&self, _: &(), _: u64) -> Result<TrialOutcome, RunnerError> {
         match *self {}
     }
 }

@@ -49,14 +49,27 @@ pub mod files {
     pub const RENDERS: &str = "renders";
 }
 
-/// Runs one trial: the seam between the sweep and the closed loop.
+/// An error a runner reports (an internal failure, not a failed trial).
+pub type RunnerError = Box<dyn std::error::Error + Send + Sync>;
+
+/// Runs trials: the seam between the sweep and the closed loop.
 ///
-/// `run` must be a pure function of the scenario and the trial index (its randomness seeded from
+/// For every scenario instance (a grid point with one seed replica) the sweep calls `prepare` once,
+/// on the first trial that needs it, shares the result among the threads running that instance's
+/// trials, and drops it when they are done (so memory does not grow over a sweep). `run` must be a
+/// pure function of the scenario and the trial index (its randomness seeded from
 /// `scenario.spec.seed` and `trial`), and the outcome must hold no wall-clock figures, so that
-/// sweeps are reproducible byte for byte. One runner is shared by all threads of a sweep.
+/// sweeps are reproducible byte for byte. One runner (holding what is built once, such as a render
+/// device) is shared by all threads.
 pub trait TrialRunner: Sync {
-    /// Run trial `trial` (0-based, below `scenario.spec.trials`) of `scenario`.
-    fn run(&self, scenario: &Scenario, trial: u64) -> Result<TrialOutcome, Box<dyn std::error::Error + Send + Sync>>;
+    /// What the trials of one scenario instance share (calibrations, plans, templates).
+    type Prepared: Send + Sync;
+
+    /// Build what the trials of `scenario` share.
+    fn prepare(&self, scenario: &Scenario) -> Result<Self::Prepared, RunnerError>;
+
+    /// Run trial `trial` (0-based, below the scenario's `trials`) of the prepared scenario.
+    fn run(&self, prepared: &Self::Prepared, trial: u64) -> Result<TrialOutcome, RunnerError>;
 }
 
 /// What one trial produced, as its runner reports it.
@@ -189,7 +202,7 @@ pub enum SweepError {
         /// The trial.
         trial_id: u64,
         /// The runner's error.
-        error: Box<dyn std::error::Error + Send + Sync>,
+        error: RunnerError,
     },
     /// Reading or writing a file failed.
     #[error("{}: {error}", path.display())]

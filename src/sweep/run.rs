@@ -3,11 +3,11 @@
 
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::mpsc;
+use std::sync::{Arc, Mutex, mpsc};
 use std::time::{Duration, Instant};
 
 use super::store::{self, Appender, Manifest};
-use super::{Plan, Shard, SweepError, TrialRecord, TrialRunner};
+use super::{Plan, RunnerError, Shard, SweepError, TrialRecord, TrialRunner};
 
 /// How to run a sweep.
 #[derive(Debug, Clone, Copy)]
@@ -51,6 +51,13 @@ pub struct RunStats {
     pub wall: Duration,
 }
 
+/// The prepared state of one scenario instance (grid point × seed replica), built by the first
+/// trial that needs it and dropped after the last one of this run.
+struct Unit<P> {
+    prepared: Option<Arc<P>>,
+    left: u64,
+}
+
 /// Run the plan's trials of `opts.shard` into `dir` and sort `trials.jsonl` by trial id when all
 /// have finished. `progress` is called on the calling thread after every trial. On a runner error
 /// the workers stop, the trials finished so far stay in the directory (so `resume` can continue),
@@ -60,10 +67,17 @@ pub fn run<R: TrialRunner>(plan: &Plan, runner: &R, dir: &Path, opts: &SweepOpti
     let manifest = Manifest { plan: plan.clone(), shard: opts.shard };
     let scenarios = plan.scenarios()?;
     let done = store::prepare(dir, &manifest, opts.resume)?;
-    let total = plan.trial_count();
-    let shard = opts.shard;
+    let (total, shard) = (plan.trial_count(), opts.shard);
     // `prepare` checked that the ids done are all in the shard
     let todo = shard.len_of(total) - done.len() as u64;
+    let unit_of = |trial_id: u64| {
+        let (p, seed, _) = plan.locate(trial_id).expect("the ids run are in the plan");
+        p.id as usize * plan.seeds as usize + (seed.wrapping_sub(p.seed)) as usize
+    };
+    let mut units: Vec<Mutex<Unit<R::Prepared>>> = (0..plan.points.len() * plan.seeds as usize).map(|_| Mutex::new(Unit { prepared: None, left: 0 })).collect();
+    for id in (0..).map(|k| shard.nth_id(k)).take_while(|&id| id < total).filter(|id| !done.contains(id)) {
+        units[unit_of(id)].get_mut().expect("not shared yet").left += 1;
+    }
     let mut appender = Appender::open(dir)?;
     let next = AtomicU64::new(0);
     let stop = AtomicBool::new(false);
@@ -73,7 +87,7 @@ pub fn run<R: TrialRunner>(plan: &Plan, runner: &R, dir: &Path, opts: &SweepOpti
         let (tx, rx) = mpsc::channel::<Result<TrialRecord, SweepError>>();
         for _ in 0..opts.jobs.max(1) {
             let tx = tx.clone();
-            let (done, next, stop, scenarios) = (&done, &next, &stop, &scenarios);
+            let (done, next, stop, scenarios, units) = (&done, &next, &stop, &scenarios, &units);
             s.spawn(move || {
                 while !stop.load(Ordering::Relaxed) {
                     let trial_id = shard.nth_id(next.fetch_add(1, Ordering::Relaxed));
@@ -83,13 +97,22 @@ pub fn run<R: TrialRunner>(plan: &Plan, runner: &R, dir: &Path, opts: &SweepOpti
                     if done.contains(&trial_id) {
                         continue;
                     }
-                    let (point, seed, trial) = plan.locate(trial_id).expect("the ids to do are in the plan");
-                    let mut scenario = scenarios[point.id as usize].clone();
-                    scenario.spec.seed = seed;
-                    let result = runner
-                        .run(&scenario, trial)
-                        .map(|outcome| TrialRecord { trial_id, point: point.id, seed, trial, outcome, render: None })
-                        .map_err(|error| SweepError::Runner { trial_id, error });
+                    let (point, seed, trial) = plan.locate(trial_id).expect("the ids run are in the plan");
+                    let unit = &units[unit_of(trial_id)];
+                    let result = prepared(unit, || {
+                        let mut scenario = scenarios[point.id as usize].clone();
+                        scenario.spec.seed = seed;
+                        runner.prepare(&scenario)
+                    })
+                    .and_then(|p| runner.run(&p, trial))
+                    .map(|outcome| TrialRecord { trial_id, point: point.id, seed, trial, outcome, render: None })
+                    .map_err(|error| SweepError::Runner { trial_id, error });
+                    let mut u = unit.lock().unwrap_or_else(|e| e.into_inner());
+                    u.left -= 1;
+                    if u.left == 0 {
+                        u.prepared = None;
+                    }
+                    drop(u);
                     if tx.send(result).is_err() {
                         break;
                     }
@@ -121,4 +144,13 @@ pub fn run<R: TrialRunner>(plan: &Plan, runner: &R, dir: &Path, opts: &SweepOpti
     }
     store::sort_trials(dir)?;
     Ok(RunStats { ran: status.done, resumed: done.len() as u64, wall: start.elapsed() })
+}
+
+/// The unit's prepared state, built now (under its lock, so only once) if it is not there.
+fn prepared<P>(unit: &Mutex<Unit<P>>, build: impl FnOnce() -> Result<P, RunnerError>) -> Result<Arc<P>, RunnerError> {
+    let mut u = unit.lock().unwrap_or_else(|e| e.into_inner());
+    if u.prepared.is_none() {
+        u.prepared = Some(Arc::new(build()?));
+    }
+    Ok(Arc::clone(u.prepared.as_ref().expect("just built")))
 }
