@@ -10,34 +10,38 @@ use serde::{Deserialize, Serialize};
 
 use super::{Plan, SweepError, TrialRecord, files, io, read_manifest, read_records};
 
-/// Statistics of the absolute values of an error.
+/// Statistics of a signed error: `max`, `p95`, `p99` of its magnitude, `mean` and `std` of its
+/// signed values (as `celltwin run` reports them).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ErrorStats {
-    /// Largest |error|.
+    /// Samples.
+    pub n: usize,
+    /// Largest magnitude.
     pub max: f64,
-    /// Mean |error|.
+    /// Mean of the signed values.
     pub mean: f64,
-    /// Standard deviation of |error| (population).
+    /// Standard deviation of the signed values (population).
     pub std: f64,
-    /// 95th percentile of |error| (nearest rank).
+    /// 95th percentile of the magnitude (nearest rank).
     pub p95: f64,
-    /// 99th percentile of |error| (nearest rank).
+    /// 99th percentile of the magnitude (nearest rank).
     pub p99: f64,
 }
 
 impl ErrorStats {
-    /// The statistics of the finite `values` (taken in absolute value); `None` when there are none.
+    /// The statistics of the finite `values`; `None` when there are none.
     pub fn of(values: impl Iterator<Item = f64>) -> Option<ErrorStats> {
-        let mut v: Vec<f64> = values.filter(|x| x.is_finite()).map(f64::abs).collect();
-        if v.is_empty() {
+        let v: Vec<f64> = values.filter(|x| x.is_finite()).collect();
+        let n = v.len();
+        if n == 0 {
             return None;
         }
-        let n = v.len() as f64;
-        let mean = v.iter().sum::<f64>() / n;
-        let std = (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n).sqrt();
-        v.sort_by(f64::total_cmp);
-        let rank = |q: f64| v[((q * n).ceil() as usize).clamp(1, v.len()) - 1];
-        Some(ErrorStats { max: v[v.len() - 1], mean, std, p95: rank(0.95), p99: rank(0.99) })
+        let mean = v.iter().sum::<f64>() / n as f64;
+        let std = (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n as f64).sqrt();
+        let mut mags: Vec<f64> = v.iter().map(|x| x.abs()).collect();
+        mags.sort_by(f64::total_cmp);
+        let rank = |q: f64| mags[((q * n as f64).ceil() as usize).clamp(1, n) - 1];
+        Some(ErrorStats { n, max: mags[n - 1], mean, std, p95: rank(0.95), p99: rank(0.99) })
     }
 }
 
