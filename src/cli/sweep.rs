@@ -26,7 +26,7 @@ pub struct SweepArgs {
     #[arg(long, short = 'j')]
     pub jobs: Option<usize>,
     /// The output directory.
-    #[arg(long, default_value = "sweep-out")]
+    #[arg(long, default_value = "out/sweep")]
     pub out: PathBuf,
     /// Keep the trials already in DIR/trials.jsonl and run the others.
     #[arg(long)]
