@@ -27,9 +27,9 @@ impl TrialRunner for NoWork {
             place_error_mm_y: Some(-e),
             place_error_deg: Some(e / 10.0),
             cycle_s: Some(4.2),
-            placement_dx_mm: 1.0,
-            placement_dy_mm: -1.0,
-            placement_angle_deg: 2.0,
+            placement_dx_mm: Some(1.0),
+            placement_dy_mm: Some(-1.0),
+            placement_angle_deg: Some(2.0),
             extra: Default::default(),
             render_png: None,
         })

@@ -52,9 +52,9 @@ impl TrialRunner for TestRunner {
             place_error_mm_y: placed.then_some(ey),
             place_error_deg: placed.then_some(ea),
             cycle_s: Some(4.0 + 0.01 * angle.abs()),
-            placement_dx_mm: dx,
-            placement_dy_mm: dy,
-            placement_angle_deg: angle,
+            placement_dx_mm: Some(dx),
+            placement_dy_mm: Some(dy),
+            placement_angle_deg: Some(angle),
             extra: [("frame".to_string(), serde_json::json!(s.spec.frames[(trial as usize) % s.spec.frames.len()]))].into_iter().collect(),
             render_png,
         })

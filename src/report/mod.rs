@@ -99,11 +99,11 @@ fn plots(h: &mut String, manifest: &Manifest, summary: &Summary, records: &[Tria
         .iter()
         .filter_map(|r| {
             let o = &r.outcome;
-            Some((o.placement_dx_mm.hypot(o.placement_dy_mm), o.place_error_mm_x?.hypot(o.place_error_mm_y?), o.success))
+            Some((o.placement_dx_mm?.hypot(o.placement_dy_mm?), o.place_error_mm_x?.hypot(o.place_error_mm_y?), o.success))
         })
         .collect();
     h.push_str(&svg::scatter("Place error vs placement offset", "placement offset |d| (mm)", "|place error| (mm)", &offset));
-    let angle: Vec<_> = records.iter().filter_map(|r| Some((r.outcome.placement_angle_deg, r.outcome.place_error_deg?.abs(), r.outcome.success))).collect();
+    let angle: Vec<_> = records.iter().filter_map(|r| Some((r.outcome.placement_angle_deg?, r.outcome.place_error_deg?.abs(), r.outcome.success))).collect();
     h.push_str(&svg::scatter("Angle error vs placement angle", "placement angle (°)", "|angle error| (°)", &angle));
     h.push_str("</div>");
     if manifest.plan.axes.is_empty() {

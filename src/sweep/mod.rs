@@ -90,12 +90,13 @@ pub struct TrialOutcome {
     pub place_error_deg: Option<f64>,
     /// Simulated cycle time of the pick, s.
     pub cycle_s: Option<f64>,
-    /// The true placement offset of the part from nominal along x, mm (truth, for plots).
-    pub placement_dx_mm: f64,
-    /// The true placement offset along y, mm.
-    pub placement_dy_mm: f64,
-    /// The true placement angle from nominal, degrees.
-    pub placement_angle_deg: f64,
+    /// The part's true offset from its nominal position along x when the cell imaged it, mm (truth,
+    /// for plots); `None` when it was never imaged.
+    pub placement_dx_mm: Option<f64>,
+    /// The true offset along y, mm.
+    pub placement_dy_mm: Option<f64>,
+    /// The true angle from nominal, degrees.
+    pub placement_angle_deg: Option<f64>,
     /// Anything else the trial records (measurements, decisions, truth), kept as written; its keys
     /// must differ from the typed fields' and [`TrialRecord`]'s.
     #[serde(flatten)]
