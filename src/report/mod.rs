@@ -14,6 +14,8 @@ use crate::sweep::{self, Manifest, Summary, SweepError, TrialRecord};
 
 /// Renders shown per failure class; the rest are counted.
 const RENDERS_PER_CLASS: usize = 12;
+/// Width of the renders embedded in the report, pixels.
+const THUMBNAIL_WIDTH_PX: u32 = 360;
 
 /// Everything that can go wrong writing a report.
 #[derive(Debug, thiserror::Error)]
@@ -21,6 +23,14 @@ pub enum ReportError {
     /// The sweep directory cannot be read.
     #[error(transparent)]
     Sweep(#[from] SweepError),
+    /// A render is not a readable image.
+    #[error("{}: {problem}", path.display())]
+    Render {
+        /// The file.
+        path: PathBuf,
+        /// What the decoder said.
+        problem: String,
+    },
     /// A file cannot be read or written.
     #[error("{}: {error}", path.display())]
     Io {
@@ -59,7 +69,7 @@ body{font-family:sans-serif;margin:1.5em;color:#222}table{border-collapse:collap
 td,th{border:1px solid #ccc;padding:2px 6px;font-size:13px;text-align:right}th{background:#f3f3f3}\
 td.l,th.l{text-align:left}.ok{color:#2e7d32;font-weight:bold}.fail{color:#c62828;font-weight:bold}\
 .plots{display:flex;flex-wrap:wrap;gap:8px}.plot{border:1px solid #ddd}pre{background:#f7f7f7;padding:.5em;font-size:12px;overflow:auto}\
-figure{display:inline-block;margin:4px;font-size:11px;max-width:380px}figure img{max-width:360px;border:1px solid #999}\
+figure{display:inline-block;margin:4px;font-size:11px;max-width:380px}figure img{width:360px;image-rendering:auto;border:1px solid #999}\
 </style></head><body>";
 
 /// Escape text for HTML and XML.
@@ -147,9 +157,8 @@ fn failures(h: &mut String, dir: &Path, summary: &Summary, records: &[TrialRecor
             let label = summary.points.get(r.point as usize).map(|p| p.label()).unwrap_or_default();
             write!(h, "<figure>").unwrap();
             if let Some(rel) = &r.render {
-                let path = dir.join(rel);
-                let png = std::fs::read(&path).map_err(|error| ReportError::Io { path, error })?;
-                write!(h, "<img alt=\"trial {}\" src=\"data:image/png;base64,{}\">", r.trial_id, base64::engine::general_purpose::STANDARD.encode(png)).unwrap();
+                let png = thumbnail(&dir.join(rel))?;
+                write!(h, "<a href=\"{}\"><img alt=\"trial {}\" src=\"data:image/png;base64,{}\"></a>", escape(rel), r.trial_id, base64::engine::general_purpose::STANDARD.encode(png)).unwrap();
             }
             write!(h, "<figcaption>trial {} (point {}: {}, seed {}, trial {}): {}</figcaption></figure>", r.trial_id, r.point, escape(&label), r.seed, r.trial, escape(r.outcome.cause.as_deref().unwrap_or(""))).unwrap();
         }
@@ -159,6 +168,21 @@ fn failures(h: &mut String, dir: &Path, summary: &Summary, records: &[TrialRecor
         h.push_str("</div>");
     }
     Ok(())
+}
+
+/// A render as PNG bytes, scaled down to [`THUMBNAIL_WIDTH_PX`] when wider (the full-size file
+/// stays linked next to the report).
+fn thumbnail(path: &Path) -> Result<Vec<u8>, ReportError> {
+    let bytes = std::fs::read(path).map_err(|error| ReportError::Io { path: path.to_path_buf(), error })?;
+    let img = image::load_from_memory(&bytes).map_err(|e| ReportError::Render { path: path.to_path_buf(), problem: e.to_string() })?;
+    if img.width() <= THUMBNAIL_WIDTH_PX {
+        return Ok(bytes);
+    }
+    let height = (u64::from(img.height()) * u64::from(THUMBNAIL_WIDTH_PX) / u64::from(img.width())).max(1) as u32;
+    let small = img.resize_exact(THUMBNAIL_WIDTH_PX, height, image::imageops::FilterType::Triangle);
+    let mut png = Vec::new();
+    small.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png).map_err(|e| ReportError::Render { path: path.to_path_buf(), problem: e.to_string() })?;
+    Ok(png)
 }
 
 fn scenarios(h: &mut String, manifest: &Manifest) {
