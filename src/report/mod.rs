@@ -116,11 +116,12 @@ fn plots(h: &mut String, manifest: &Manifest, summary: &Summary, records: &[Tria
     let angle: Vec<_> = records.iter().filter_map(|r| Some((r.outcome.placement_angle_deg?, r.outcome.place_error_deg?.abs(), r.outcome.success))).collect();
     h.push_str(&svg::scatter("Angle error vs placement angle", "placement angle (°)", "|angle error| (°)", &angle));
     h.push_str("</div>");
-    if manifest.plan.axes.is_empty() {
+    let swept: Vec<_> = manifest.plan.axes.iter().enumerate().filter(|(_, a)| a.values.len() > 1).collect();
+    if swept.is_empty() {
         return;
     }
     h.push_str("<h2>Success against each swept key</h2><div class=\"plots\">");
-    for (i, axis) in manifest.plan.axes.iter().enumerate() {
+    for (i, axis) in swept {
         let rates: Vec<f64> = axis
             .values
             .iter()
