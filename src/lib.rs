@@ -5,11 +5,14 @@
 //! → `sweep` (many trials) → `report`.
 
 pub mod calib;
+pub mod control;
 pub mod geom;
 pub mod grasp;
+pub mod metrics;
 pub mod render;
 pub mod report;
 pub mod scenario;
 pub mod sweep;
+pub mod trial;
 pub mod vision;
 pub mod world;

@@ -10,6 +10,7 @@ mod locate;
 mod merge;
 mod render;
 mod report;
+mod run;
 mod sweep;
 
 use clap::{Parser, Subcommand};
@@ -39,6 +40,8 @@ pub enum Command {
     Calibrate(calibrate::CalibrateArgs),
     /// Render a scenario's camera views as PNG files.
     Render(render::RenderArgs),
+    /// Run a scenario's trials in the closed loop and report (exit 1 if acceptance is not met).
+    Run(run::RunArgs),
     /// Sweep scenarios over a grid of `--set` values and seeds; exit 1 if an acceptance fails.
     Sweep(sweep::SweepArgs),
     /// Merge sweep shard directories into one result set.
@@ -56,22 +59,25 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
         Some(Command::Locate(args)) => locate::run(&args),
         Some(Command::Calibrate(args)) => calibrate::run(&args),
         Some(Command::Render(args)) => render::run(&args),
+        Some(Command::Run(args)) => run::run(&args),
         Some(Command::Sweep(args)) => sweep::run(&args),
         Some(Command::Merge(args)) => merge::run(&args),
         Some(Command::Report(args)) => report::run(&args),
     }
 }
 
-/// Where the default run writes its pictures.
+/// Where the default run writes its outputs.
 const DEFAULT_OUT: &str = "out/default";
 
-/// What `celltwin` does with no arguments: load the embedded default scenario and render its
-/// camera views (the closed loop will take over here once it exists).
+/// What `celltwin` does with no arguments: run the embedded default scenario's trials in the
+/// closed loop and print the summary.
 fn default_run() -> anyhow::Result<i32> {
     let scenario = celltwin::scenario::Scenario::default_embedded()?;
     let s = &scenario.spec;
-    println!("default scenario `{}`: {:?} cell, frame models {}", s.name, s.cell, s.frames.join(", "));
-    render::write_views(&scenario, std::path::Path::new(DEFAULT_OUT))?;
-    println!("camera views written to {DEFAULT_OUT}/");
-    Ok(0)
+    println!("default scenario `{}`: {:?} cell, {} trials of {}", s.name, s.cell, s.trials, s.frames.join(", "));
+    let out = std::path::Path::new(DEFAULT_OUT);
+    let summary = run::run_scenario(&scenario, Default::default(), out, true, 0)?;
+    run::print_table(&summary, out);
+    println!("renders of the failed trials (and a few successes) are in {DEFAULT_OUT}/renders/");
+    Ok(if summary.acceptance.met { 0 } else { 1 })
 }
