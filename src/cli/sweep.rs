@@ -6,8 +6,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
-use celltwin::scenario::Scenario;
-use celltwin::sweep::{self, Axis, Plan, Progress, RunnerError, ScenarioSource, Shard, SweepOptions, TrialOutcome, TrialRunner};
+use celltwin::sweep::{self, Axis, ClosedLoop, Plan, Progress, ScenarioSource, Shard, SweepOptions};
 
 /// Arguments of `sweep`.
 #[derive(Debug, clap::Args)]
@@ -43,28 +42,6 @@ pub struct SweepArgs {
     pub junit: Option<PathBuf>,
 }
 
-/// The trial runner of the closed loop. It has no value until the closed loop (issue 6) lands in
-/// this build: until then `sweep` says so instead of running anything.
-enum ClosedLoop {}
-
-impl ClosedLoop {
-    fn new() -> anyhow::Result<ClosedLoop> {
-        anyhow::bail!("this build has no closed-loop trial runner yet (issue 6); `celltwin sweep` can plan and check the grid but not run it")
-    }
-}
-
-impl TrialRunner for ClosedLoop {
-    type Prepared = ();
-
-    fn prepare(&self, _: &Scenario) -> Result<(), RunnerError> {
-        match *self {}
-    }
-
-    fn run(&self, _: &(), _: u64) -> Result<TrialOutcome, RunnerError> {
-        match *self {}
-    }
-}
-
 /// Plan the grid, run this shard's trials, summarise; exit 1 when an acceptance is not met.
 pub fn run(args: &SweepArgs) -> anyhow::Result<i32> {
     let sources = args.scenarios.iter().map(|p| ScenarioSource::read(p)).collect::<Result<Vec<_>, _>>()?;
@@ -78,9 +55,8 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<i32> {
     let jobs = args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     anyhow::ensure!(jobs >= 1, "--jobs must be at least 1");
     eprintln!("sweep: {} grid points × {} seed(s): {} trials; shard {shard}; {jobs} thread(s) → {}", plan.points.len(), plan.seeds, plan.trial_count(), args.out.display());
-    let runner = ClosedLoop::new()?;
     let mut display = ProgressDisplay::new();
-    let stats = sweep::run(&plan, &runner, &args.out, &SweepOptions { jobs, shard, resume: args.resume }, &mut |p| display.show(p))
+    let stats = sweep::run(&plan, &ClosedLoop::default(), &args.out, &SweepOptions { jobs, shard, resume: args.resume }, &mut |p| display.show(p))
         .with_context(|| format!("the sweep stopped; the finished trials are in {}, `--resume` continues", args.out.display()))?;
     display.finish();
     let secs = stats.wall.as_secs_f64();

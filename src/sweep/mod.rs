@@ -15,6 +15,7 @@
 //! Layout of a sweep directory: `sweep.json` (the [`Manifest`]), `trials.jsonl`, `summary.json`,
 //! `summary.csv`, `renders/trial-ID.png` (the renders runners return, usually for failed trials).
 
+mod closed_loop;
 mod grid;
 mod junit;
 mod run;
@@ -26,12 +27,13 @@ use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
 
+pub use closed_loop::{ClosedLoop, Setup};
 pub use grid::{Axis, GridPoint, Plan, ScenarioSource, scenario_paths};
 pub use junit::junit_xml;
 pub use run::{Progress, RunStats, SweepOptions, run};
 pub use shard::Shard;
 pub use store::{Manifest, merge, read_manifest, read_records, render_path};
-pub use summary::{ErrorStats, PointSummary, Summary, summarise, write_summary};
+pub use summary::{PointSummary, Summary, summarise, write_summary};
 
 use crate::scenario::{InputError, Scenario};
 

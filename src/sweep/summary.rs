@@ -8,42 +8,8 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use super::{Plan, SweepError, TrialRecord, files, io, read_manifest, read_records};
-
-/// Statistics of a signed error: `max`, `p95`, `p99` of its magnitude, `mean` and `std` of its
-/// signed values (as `celltwin run` reports them).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct ErrorStats {
-    /// Samples.
-    pub n: usize,
-    /// Largest magnitude.
-    pub max: f64,
-    /// Mean of the signed values.
-    pub mean: f64,
-    /// Standard deviation of the signed values (population).
-    pub std: f64,
-    /// 95th percentile of the magnitude (nearest rank).
-    pub p95: f64,
-    /// 99th percentile of the magnitude (nearest rank).
-    pub p99: f64,
-}
-
-impl ErrorStats {
-    /// The statistics of the finite `values`; `None` when there are none.
-    pub fn of(values: impl Iterator<Item = f64>) -> Option<ErrorStats> {
-        let v: Vec<f64> = values.filter(|x| x.is_finite()).collect();
-        let n = v.len();
-        if n == 0 {
-            return None;
-        }
-        let mean = v.iter().sum::<f64>() / n as f64;
-        let std = (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n as f64).sqrt();
-        let mut mags: Vec<f64> = v.iter().map(|x| x.abs()).collect();
-        mags.sort_by(f64::total_cmp);
-        let rank = |q: f64| mags[((q * n as f64).ceil() as usize).clamp(1, n) - 1];
-        Some(ErrorStats { n, max: mags[n - 1], mean, std, p95: rank(0.95), p99: rank(0.99) })
-    }
-}
+use super::{Plan, SweepError, TrialOutcome, TrialRecord, files, io, read_manifest, read_records};
+use crate::metrics::Stats;
 
 /// One grid point's results.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -63,11 +29,11 @@ pub struct PointSummary {
     /// `successes / trials` (0 with no trials).
     pub success_rate: f64,
     /// Place error along x over the successful trials, mm.
-    pub place_error_mm_x: Option<ErrorStats>,
+    pub place_error_mm_x: Option<Stats>,
     /// Place error along y over the successful trials, mm.
-    pub place_error_mm_y: Option<ErrorStats>,
+    pub place_error_mm_y: Option<Stats>,
     /// Angle place error over the successful trials, degrees.
-    pub place_error_deg: Option<ErrorStats>,
+    pub place_error_deg: Option<Stats>,
     /// Mean simulated cycle time, s.
     pub cycle_s_mean: Option<f64>,
     /// Failed trials by class.
@@ -128,9 +94,8 @@ pub fn summarise(plan: &Plan, records: &[TrialRecord]) -> Summary {
                 *failures.entry(r.outcome.failure.clone().unwrap_or_else(|| "unclassified".into())).or_insert(0) += 1;
             }
             let cycles: Vec<f64> = recs.iter().filter_map(|r| r.outcome.cycle_s).collect();
-            let x = ErrorStats::of(ok.iter().filter_map(|o| o.place_error_mm_x));
-            let y = ErrorStats::of(ok.iter().filter_map(|o| o.place_error_mm_y));
-            let deg = ErrorStats::of(ok.iter().filter_map(|o| o.place_error_deg));
+            let stats = |f: fn(&TrialOutcome) -> Option<f64>| Stats::of_any(&ok.iter().filter_map(|o| f(o)).filter(|v| v.is_finite()).collect::<Vec<_>>());
+            let (x, y, deg) = (stats(|o| o.place_error_mm_x), stats(|o| o.place_error_mm_y), stats(|o| o.place_error_deg));
             let a = &p.acceptance;
             let mut problems = Vec::new();
             if trials == 0 {
@@ -199,7 +164,7 @@ fn summary_csv(plan: &Plan, summary: &Summary) -> String {
         }
         write!(out, ",{},{},{},{}", p.planned, p.trials, p.successes, p.success_rate).unwrap();
         for s in [p.place_error_mm_x, p.place_error_mm_y, p.place_error_deg] {
-            for f in [|s: ErrorStats| s.max, |s: ErrorStats| s.mean, |s: ErrorStats| s.std, |s: ErrorStats| s.p95, |s: ErrorStats| s.p99] {
+            for f in [|s: Stats| s.max, |s: Stats| s.mean, |s: Stats| s.std, |s: Stats| s.p95, |s: Stats| s.p99] {
                 write!(out, ",{}", num(s.map(f))).unwrap();
             }
         }

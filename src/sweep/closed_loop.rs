@@ -1,0 +1,107 @@
+//! The closed loop as a sweep's trial runner: a [`Twin`] (renderer, calibrations, changeover plans)
+//! prepared per scenario instance, one [`Twin::run_trial`] per trial.
+//!
+//! A scenario instance whose setup fails in the pipeline (a calibration or changeover that the
+//! cell's own vision cannot do under the swept conditions) is a result, not a crash: each of its
+//! trials is recorded as failed with class `setup_failed` and the pipeline's message as cause.
+//! Other errors (world, renderer, models) stop the sweep.
+
+use std::io::Cursor;
+
+use super::{RunnerError, TrialOutcome, TrialRunner};
+use crate::scenario::Scenario;
+use crate::trial::{OutcomeClass, PipelineOptions, TrialError, Twin, overlay};
+
+/// Record fields that the sweep's own fields replace.
+const REPLACED: [&str; 3] = ["trial", "outcome", "cycle_s"];
+
+/// Runs trials in the closed loop of `trial`; renders every failed trial's online frame (and trial
+/// 0 of each scenario instance, for comparison) with the detected outline, the planned nozzles and
+/// the true outline drawn over it.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ClosedLoop {
+    /// How the pipeline locates frames and compensates the TCP.
+    pub options: PipelineOptions,
+}
+
+/// A scenario instance's setup: the twin, or why the pipeline could not set the cell up.
+#[derive(Debug)]
+pub enum Setup {
+    /// Calibrated and planned.
+    Ready(Box<Twin>),
+    /// The pipeline failed during calibration or changeover.
+    Failed(String),
+}
+
+impl TrialRunner for ClosedLoop {
+    type Prepared = Setup;
+
+    fn prepare(&self, scenario: &Scenario) -> Result<Setup, RunnerError> {
+        match Twin::new(scenario, self.options) {
+            Ok(twin) => Ok(Setup::Ready(Box::new(twin))),
+            Err(TrialError::Control(e)) => Ok(Setup::Failed(e.to_string())),
+            Err(e) => Err(e.into()),
+        }
+    }
+
+    fn run(&self, setup: &Setup, trial: u64) -> Result<TrialOutcome, RunnerError> {
+        let twin = match setup {
+            Setup::Ready(twin) => twin,
+            Setup::Failed(cause) => return Ok(setup_failed(cause)),
+        };
+        let run = twin.run_trial(trial)?;
+        let r = &run.record;
+        let success = r.outcome.class == OutcomeClass::Success;
+        let render_png = match &run.capture {
+            Some(capture) if !success || trial == 0 => {
+                let img = overlay::annotate(capture, r, &twin.setup, &twin.scenario, twin.model_of(trial));
+                let mut png = Vec::new();
+                img.write_to(&mut Cursor::new(&mut png), image::ImageFormat::Png)?;
+                Some(png)
+            }
+            _ => None,
+        };
+        let station = twin.scenario.spec.layout.loading_station_mm;
+        let at = r.truth.frame_at_capture;
+        let placed = r.truth.placed;
+        let mut extra = match serde_json::to_value(r)? {
+            serde_json::Value::Object(map) => map,
+            _ => serde_json::Map::new(),
+        };
+        for k in REPLACED {
+            extra.remove(k);
+        }
+        Ok(TrialOutcome {
+            success,
+            failure: (!success).then(|| r.outcome.class.name().to_string()),
+            cause: (!r.outcome.cause.is_empty()).then(|| r.outcome.cause.clone()),
+            place_error_mm_x: placed.map(|p| p.x_mm),
+            place_error_mm_y: placed.map(|p| p.y_mm),
+            place_error_deg: placed.map(|p| p.yaw_deg),
+            cycle_s: r.cycle_s,
+            placement_dx_mm: at.map(|p| p.x_mm - station[0]),
+            placement_dy_mm: at.map(|p| p.y_mm - station[1]),
+            placement_angle_deg: at.map(|p| p.yaw_deg),
+            extra,
+            render_png,
+        })
+    }
+}
+
+/// The outcome of a trial whose scenario instance could not be set up.
+fn setup_failed(cause: &str) -> TrialOutcome {
+    TrialOutcome {
+        success: false,
+        failure: Some("setup_failed".to_string()),
+        cause: Some(format!("setup: {cause}")),
+        place_error_mm_x: None,
+        place_error_mm_y: None,
+        place_error_deg: None,
+        cycle_s: None,
+        placement_dx_mm: None,
+        placement_dy_mm: None,
+        placement_angle_deg: None,
+        extra: serde_json::Map::new(),
+        render_png: None,
+    }
+}
