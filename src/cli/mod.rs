@@ -7,8 +7,11 @@ mod analyze;
 mod calibrate;
 mod check;
 mod locate;
+mod merge;
 mod render;
+mod report;
 mod run;
+mod sweep;
 
 use clap::{Parser, Subcommand};
 
@@ -39,6 +42,12 @@ pub enum Command {
     Render(render::RenderArgs),
     /// Run a scenario's trials in the closed loop and report (exit 1 if acceptance is not met).
     Run(run::RunArgs),
+    /// Sweep scenarios over a grid of `--set` values and seeds; exit 1 if an acceptance fails.
+    Sweep(sweep::SweepArgs),
+    /// Merge sweep shard directories into one result set.
+    Merge(merge::MergeArgs),
+    /// Write a sweep directory's self-contained HTML report.
+    Report(report::ReportArgs),
 }
 
 /// Run the command line; returns the process exit code.
@@ -51,6 +60,9 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
         Some(Command::Calibrate(args)) => calibrate::run(&args),
         Some(Command::Render(args)) => render::run(&args),
         Some(Command::Run(args)) => run::run(&args),
+        Some(Command::Sweep(args)) => sweep::run(&args),
+        Some(Command::Merge(args)) => merge::run(&args),
+        Some(Command::Report(args)) => report::run(&args),
     }
 }
 
