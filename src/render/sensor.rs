@@ -4,7 +4,6 @@
 
 use image::GrayImage;
 use rand::Rng;
-use rand_distr::{Distribution, Normal};
 
 use super::camera::Intrinsics;
 use crate::scenario::CameraSpec;
@@ -34,26 +33,109 @@ impl Sensor {
 /// nothing, and draws nothing from `rng`, when the lens is ideal and the sensor has no blur or
 /// noise. Distorted pixels whose ideal source lies outside the render take the nearest edge
 /// pixel.
+///
+/// The noise is one independent N(0, σ²) draw per pixel: a 16-bit index from `rng` picks one of
+/// [`NOISE_TABLE_LEN`] equiprobable quantiles of the standard normal distribution (its inverse
+/// CDF at (i + ½)/2¹⁶, rescaled to unit variance), so the draws are Gaussian to within the
+/// 2⁻¹⁶ quantisation of the CDF and are truncated at ±4.2σ (a 3·10⁻⁵ tail).
 pub fn apply(image: &mut GrayImage, intrinsics: &Intrinsics, sensor: &Sensor, rng: &mut impl Rng) {
-    if !intrinsics.is_distorted() && sensor.defocus_px <= 0.0 && sensor.noise_sigma <= 0.0 {
+    let distorted = intrinsics.is_distorted();
+    let blurred = sensor.defocus_px > 0.0;
+    let noisy = sensor.noise_sigma > 0.0 && sensor.noise_sigma.is_finite();
+    if !distorted && !blurred && !noisy {
         return;
     }
     let (w, h) = image.dimensions();
     let (w, h) = (w as usize, h as usize);
+    if !distorted && !blurred {
+        // Noise alone: straight from the 8-bit render, one row at a time.
+        add_noise_u8(image, w, sensor.noise_sigma as f32, rng);
+        return;
+    }
     let mut values: Vec<f32> = image.as_raw().iter().map(|&v| v as f32).collect();
-    if intrinsics.is_distorted() {
+    if distorted {
         values = distort(&values, w, h, intrinsics);
     }
-    if sensor.defocus_px > 0.0 {
+    if blurred {
         gaussian_blur(&mut values, w, h, sensor.defocus_px);
     }
-    if let (true, Ok(normal)) = (sensor.noise_sigma > 0.0, Normal::new(0.0f32, sensor.noise_sigma as f32)) {
-        for v in &mut values {
-            *v += normal.sample(rng);
-        }
+    if noisy {
+        add_noise_f32(&mut values, w, sensor.noise_sigma as f32, rng);
     }
     for (dst, v) in image.iter_mut().zip(&values) {
         *dst = v.round().clamp(0.0, 255.0) as u8;
+    }
+}
+
+/// Number of quantiles in the noise table: one per 16-bit index.
+pub const NOISE_TABLE_LEN: usize = 1 << 16;
+
+/// The standard normal quantiles at (i + ½)/2¹⁶, rescaled to unit variance; built once.
+fn standard_normal_table() -> &'static [f32; NOISE_TABLE_LEN] {
+    static TABLE: std::sync::OnceLock<Box<[f32; NOISE_TABLE_LEN]>> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        let n = NOISE_TABLE_LEN as f64;
+        let quantiles: Vec<f64> = (0..NOISE_TABLE_LEN).map(|i| inverse_normal_cdf((i as f64 + 0.5) / n)).collect();
+        let variance = quantiles.iter().map(|z| z * z).sum::<f64>() / n;
+        let scale = 1.0 / variance.sqrt();
+        let mut table = Box::new([0.0f32; NOISE_TABLE_LEN]);
+        for (t, z) in table.iter_mut().zip(&quantiles) {
+            *t = (z * scale) as f32;
+        }
+        table
+    })
+}
+
+/// Φ⁻¹(p) for 0 < p < 1: Acklam's rational approximation (relative error < 1.2·10⁻⁹), refined by
+/// one Halley step on erfc.
+fn inverse_normal_cdf(p: f64) -> f64 {
+    const A: [f64; 6] = [-3.969683028665376e+01, 2.209460984245205e+02, -2.759285104469687e+02, 1.383577518672690e+02, -3.066479806614716e+01, 2.506628277459239e+00];
+    const B: [f64; 5] = [-5.447609879822406e+01, 1.615858368580409e+02, -1.556989798598866e+02, 6.680131188771972e+01, -1.328068155288572e+01];
+    const C: [f64; 6] = [-7.784894002430293e-03, -3.223964580411365e-01, -2.400758277161838e+00, -2.549732539343734e+00, 4.374664141464968e+00, 2.938163982698783e+00];
+    const D: [f64; 4] = [7.784695709041462e-03, 3.224671290700398e-01, 2.445134137142996e+00, 3.754408661907416e+00];
+    let tail = |q: f64| (((((C[0] * q + C[1]) * q + C[2]) * q + C[3]) * q + C[4]) * q + C[5]) / ((((D[0] * q + D[1]) * q + D[2]) * q + D[3]) * q + 1.0);
+    if p < 0.02425 {
+        tail((-2.0 * p.ln()).sqrt())
+    } else if p > 1.0 - 0.02425 {
+        -tail((-2.0 * (1.0 - p).ln()).sqrt())
+    } else {
+        let q = p - 0.5;
+        let r = q * q;
+        (((((A[0] * r + A[1]) * r + A[2]) * r + A[3]) * r + A[4]) * r + A[5]) * q / (((((B[0] * r + B[1]) * r + B[2]) * r + B[3]) * r + B[4]) * r + 1.0)
+    }
+}
+
+/// Fill `indices` with independent uniform 16-bit table indices from `rng` (little-endian pairs
+/// of its bytes, so the stream is the same on every platform).
+fn draw_indices(indices: &mut [u16], bytes: &mut Vec<u8>, rng: &mut impl Rng) {
+    bytes.resize(indices.len() * 2, 0);
+    rng.fill_bytes(bytes);
+    for (i, b) in indices.iter_mut().zip(bytes.chunks_exact(2)) {
+        *i = u16::from_le_bytes([b[0], b[1]]);
+    }
+}
+
+/// Add N(0, σ²) noise to an 8-bit image and round back, row by row.
+fn add_noise_u8(image: &mut GrayImage, w: usize, sigma: f32, rng: &mut impl Rng) {
+    let table = standard_normal_table();
+    let (mut indices, mut bytes) = (vec![0u16; w], Vec::with_capacity(2 * w));
+    for row in image.chunks_exact_mut(w) {
+        draw_indices(&mut indices, &mut bytes, rng);
+        for (v, &i) in row.iter_mut().zip(&indices) {
+            *v = (*v as f32 + sigma * table[i as usize]).round().clamp(0.0, 255.0) as u8;
+        }
+    }
+}
+
+/// Add N(0, σ²) noise to float grey levels, row by row.
+fn add_noise_f32(values: &mut [f32], w: usize, sigma: f32, rng: &mut impl Rng) {
+    let table = standard_normal_table();
+    let (mut indices, mut bytes) = (vec![0u16; w], Vec::with_capacity(2 * w));
+    for row in values.chunks_exact_mut(w) {
+        draw_indices(&mut indices, &mut bytes, rng);
+        for (v, &i) in row.iter_mut().zip(&indices) {
+            *v += sigma * table[i as usize];
+        }
     }
 }
 
@@ -124,6 +206,45 @@ mod tests {
         let mean = a.iter().map(|&v| v as f64).sum::<f64>() / n;
         let var = a.iter().map(|&v| (v as f64 - mean).powi(2)).sum::<f64>() / n;
         assert!((mean - 128.0).abs() < 0.1 && (var.sqrt() - 4.0).abs() < 0.1, "mean {mean} σ {}", var.sqrt());
+    }
+
+    #[test]
+    fn noise_table_is_a_unit_normal() {
+        let t = standard_normal_table();
+        let n = t.len() as f64;
+        let mean = t.iter().map(|&z| z as f64).sum::<f64>() / n;
+        let var = t.iter().map(|&z| (z as f64).powi(2)).sum::<f64>() / n;
+        let kurtosis = t.iter().map(|&z| (z as f64).powi(4)).sum::<f64>() / n;
+        assert!(mean.abs() < 1e-6 && (var - 1.0).abs() < 1e-6 && (kurtosis - 3.0).abs() < 0.01, "{mean} {var} {kurtosis}");
+        // Quantiles: Φ⁻¹(0.975) = 1.959964 (before the 3·10⁻⁴ variance rescale).
+        assert!((t[(0.975 * n) as usize] as f64 - 1.959964).abs() < 2e-3, "{}", t[(0.975 * n) as usize]);
+        assert!(t.windows(2).all(|w| w[0] < w[1]));
+        assert!((inverse_normal_cdf(0.5)).abs() < 1e-12 && (inverse_normal_cdf(0.001) + 3.090232).abs() < 1e-5);
+    }
+
+    #[test]
+    fn noise_is_independent_from_pixel_to_pixel() {
+        let mut img = GrayImage::from_pixel(300, 300, image::Luma([128]));
+        let sensor = Sensor { noise_sigma: 8.0, ..Sensor::IDEAL };
+        apply(&mut img, &flat_intrinsics(300, 300), &sensor, &mut ChaCha8Rng::seed_from_u64(3));
+        let x: Vec<f64> = img.iter().map(|&v| v as f64 - 128.0).collect();
+        let var = x.iter().map(|v| v * v).sum::<f64>() / x.len() as f64;
+        // Correlation with the right and the lower neighbour: |ρ| < 4/√N.
+        for lag in [1, 300] {
+            let rho = x.iter().zip(&x[lag..]).map(|(a, b)| a * b).sum::<f64>() / (x.len() - lag) as f64 / var;
+            assert!(rho.abs() < 4.0 / 300.0, "lag {lag}: ρ = {rho}");
+        }
+    }
+
+    #[test]
+    fn noise_on_top_of_blur_has_the_requested_sigma() {
+        let mut img = GrayImage::from_pixel(200, 200, image::Luma([100]));
+        let sensor = Sensor { noise_sigma: 4.0, defocus_px: 1.0, ..Sensor::IDEAL };
+        apply(&mut img, &flat_intrinsics(200, 200), &sensor, &mut ChaCha8Rng::seed_from_u64(5));
+        let n = img.len() as f64;
+        let mean = img.iter().map(|&v| v as f64).sum::<f64>() / n;
+        let sd = (img.iter().map(|&v| (v as f64 - mean).powi(2)).sum::<f64>() / n).sqrt();
+        assert!((mean - 100.0).abs() < 0.1 && (sd - 4.0).abs() < 0.1, "mean {mean} σ {sd}");
     }
 
     #[test]
