@@ -55,7 +55,7 @@ const SETTINGS: [(u32, u32, f64); 6] = [(1, 1, 0.5), (4, 1, 0.125), (1, 2, 0.25)
 #[test]
 fn edge_positions_follow_the_area_coverage_of_each_antialiasing_setting() {
     for (msaa, supersample, pattern_limit) in SETTINGS {
-        let renderer = Renderer::new(Antialiasing { msaa, supersample }).expect("a graphics adapter (GPU, llvmpipe or lavapipe)");
+        let renderer = Renderer::new(Antialiasing::sampled(msaa, supersample)).expect("a graphics adapter (GPU, llvmpipe or lavapipe)");
         for angle in [0.0, 0.5, 3.0, 20.0] {
             let (row, line) = edge_errors(&renderer, angle);
             println!("{} msaa {msaa} × supersample {supersample}, edge at {angle:4.1}°: max row error {row:.4} px, line error {line:.4} px", renderer.backend());
@@ -67,5 +67,21 @@ fn edge_positions_follow_the_area_coverage_of_each_antialiasing_setting() {
                 assert!(line < 0.015, "msaa {msaa} × {supersample}: line error {line} px at {angle}°");
             }
         }
+    }
+}
+
+/// The default, analytic coverage along feature edges over a one-sample render: no sample
+/// pattern, so every angle and phase, the axis-aligned edge included, is exact up to the 8-bit
+/// quantisation of the coverage (≤ 1/510 per pixel; a few thousandths of a pixel over a row).
+#[test]
+fn analytic_edges_are_exact_at_every_angle_and_phase() {
+    let renderer = Renderer::new(Antialiasing::ANALYTIC_EDGES).expect("a graphics adapter (GPU, llvmpipe or lavapipe)");
+    for angle in [0.0, 0.5, 3.0, 20.0, 44.0, 46.0] {
+        let (row, line) = edge_errors(&renderer, angle);
+        println!("{} analytic edges, edge at {angle:4.1}°: max row error {row:.4} px, line error {line:.4} px", renderer.backend());
+        // Past 45° the edge's coverage is exact per column, not per row: the row sums measured
+        // here spread it over two rows, but the fitted line is still exact.
+        let row_limit = if angle < 45.0 { 0.005 } else { 0.05 };
+        assert!(row <= row_limit && line <= 0.005, "analytic edges at {angle}°: row error {row} px, line error {line} px");
     }
 }

@@ -41,7 +41,9 @@ pub struct Frame {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct MeshId(usize);
 
-/// How edges are anti-aliased: MSAA samples per pixel and a supersampling factor per axis.
+/// How edges are anti-aliased: analytically (the default: one sample per pixel, then each feature
+/// edge's exact area coverage; see edges.wgsl), or by MSAA samples per pixel and a supersampling
+/// factor per axis.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Antialiasing {
     /// MSAA samples per render pixel: 1 or 4.
@@ -49,12 +51,26 @@ pub struct Antialiasing {
     /// Supersampling factor per axis, 1–4: the scene is rendered this much larger and
     /// box-filtered down.
     pub supersample: u32,
+    /// Analytic area coverage along the meshes' feature edges, over a one-sample render (needs
+    /// `msaa` 1 and `supersample` 1).
+    pub analytic_edges: bool,
 }
 
 impl Antialiasing {
-    /// The setting of a scenario's `[render]` section.
+    /// The default: one sample per pixel and analytic coverage along feature edges.
+    pub const ANALYTIC_EDGES: Antialiasing = Antialiasing { msaa: 1, supersample: 1, analytic_edges: true };
+
+    /// Sample-based anti-aliasing only: `msaa` samples per pixel, `supersample`² render pixels
+    /// per output pixel (1 and 1: none at all).
+    pub const fn sampled(msaa: u32, supersample: u32) -> Antialiasing {
+        Antialiasing { msaa, supersample, analytic_edges: false }
+    }
+
+    /// The setting of a scenario's `[render]` section: analytic edges when it asks for one
+    /// sample per pixel (`msaa = 1`, `supersample = 1`, the default), else sampling alone.
     pub fn from_settings(settings: &RenderSettings) -> Antialiasing {
-        Antialiasing { msaa: settings.msaa, supersample: settings.supersample }
+        let analytic_edges = settings.msaa == 1 && settings.supersample == 1;
+        Antialiasing { msaa: settings.msaa, supersample: settings.supersample, analytic_edges }
     }
 }
 
@@ -77,6 +93,18 @@ struct GpuMesh {
     vertices: wgpu::Buffer,
     indices: wgpu::Buffer,
     index_count: u32,
+    /// The feature edges as quads, six [`EdgeVertex`] each (none when the renderer does not
+    /// anti-alias edges analytically).
+    edges: Option<(wgpu::Buffer, u32)>,
+}
+
+/// One corner of a feature edge's quad: both end points (model-local) and which corner.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+struct EdgeVertex {
+    a: [f32; 3],
+    b: [f32; 3],
+    corner: f32,
 }
 
 /// Render targets, and the buffer they are read back through, for one output resolution.
@@ -94,6 +122,9 @@ struct Targets {
     output: wgpu::Texture,
     readback: wgpu::Buffer,
     depth: Option<DepthTargets>,
+    /// The analytic edge pass: the one-sample render bound as its input, and that render's
+    /// texture, copied to `output` before the pass overwrites the edge pixels.
+    edges: Option<(wgpu::BindGroup, wgpu::Texture, wgpu::TextureView)>,
 }
 
 struct DepthTargets {
@@ -128,6 +159,7 @@ pub struct Renderer {
     shade_pipeline: wgpu::RenderPipeline,
     depth_pipeline: wgpu::RenderPipeline,
     downsample: Option<(wgpu::RenderPipeline, wgpu::BindGroupLayout)>,
+    edge_pipeline: Option<(wgpu::RenderPipeline, wgpu::BindGroupLayout)>,
     meshes: RwLock<Vec<GpuMesh>>,
     frame: Mutex<FrameResources>,
 }
@@ -178,8 +210,9 @@ impl Renderer {
     /// Open a device on the best adapter present (or the one `CELLTWIN_BACKEND=gl|vulkan`, or
     /// wgpu's `WGPU_BACKEND`, pins) and build the pipelines for `antialiasing`.
     pub fn new(antialiasing: Antialiasing) -> Result<Renderer, RenderError> {
-        if ![1, 4].contains(&antialiasing.msaa) || !(1..=4).contains(&antialiasing.supersample) {
-            return Err(RenderError::Antialiasing { msaa: antialiasing.msaa, supersample: antialiasing.supersample });
+        let Antialiasing { msaa, supersample, analytic_edges } = antialiasing;
+        if ![1, 4].contains(&msaa) || !(1..=4).contains(&supersample) || (analytic_edges && (msaa, supersample) != (1, 1)) {
+            return Err(RenderError::Antialiasing { msaa, supersample, analytic_edges });
         }
         let backends = backends_from_env()?;
         let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
@@ -253,6 +286,7 @@ impl Renderer {
         let shade_pipeline = scene_pipeline("shade", "fs_shade", COLOR_FORMAT, antialiasing.msaa);
         let depth_pipeline = scene_pipeline("depth", "fs_depth", DEPTH_COLOR_FORMAT, 1);
         let downsample = (antialiasing.supersample > 1).then(|| Self::downsample_pipeline(&device, antialiasing));
+        let edge_pipeline = antialiasing.analytic_edges.then(|| Self::edge_pipeline(&device, &view_layout));
         let view_buffer = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("view"),
             size: size_of::<ViewUniform>() as u64,
@@ -273,7 +307,61 @@ impl Renderer {
             draw_order: Vec::new(),
             targets: Vec::new(),
         };
-        Renderer { device, queue, adapter, antialiasing, shade_pipeline, depth_pipeline, downsample, meshes: RwLock::new(Vec::new()), frame: Mutex::new(frame) }
+        Renderer { device, queue, adapter, antialiasing, shade_pipeline, depth_pipeline, downsample, edge_pipeline, meshes: RwLock::new(Vec::new()), frame: Mutex::new(frame) }
+    }
+
+    fn edge_pipeline(device: &wgpu::Device, view_layout: &wgpu::BindGroupLayout) -> (wgpu::RenderPipeline, wgpu::BindGroupLayout) {
+        let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("edges.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(Cow::Borrowed(include_str!("edges.wgsl"))),
+        });
+        let scene_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("edges scene"),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: false,
+                },
+                count: None,
+            }],
+        });
+        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("edges"),
+            bind_group_layouts: &[Some(view_layout), Some(&scene_layout)],
+            immediate_size: 0,
+        });
+        let edge_attributes = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 7 => Float32];
+        let instance_attributes = wgpu::vertex_attr_array![2 => Float32x4, 3 => Float32x4, 4 => Float32x4, 5 => Float32x4, 6 => Float32];
+        let buffers = [
+            Some(wgpu::VertexBufferLayout { array_stride: size_of::<EdgeVertex>() as u64, step_mode: wgpu::VertexStepMode::Vertex, attributes: &edge_attributes }),
+            Some(wgpu::VertexBufferLayout { array_stride: size_of::<InstanceRaw>() as u64, step_mode: wgpu::VertexStepMode::Instance, attributes: &instance_attributes }),
+        ];
+        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("edges"),
+            layout: Some(&layout),
+            vertex: wgpu::VertexState { module: &shader, entry_point: Some("vs_edge"), compilation_options: Default::default(), buffers: &buffers },
+            primitive: wgpu::PrimitiveState { cull_mode: None, ..Default::default() },
+            depth_stencil: Some(wgpu::DepthStencilState {
+                format: DEPTH_FORMAT,
+                depth_write_enabled: Some(false),
+                depth_compare: Some(wgpu::CompareFunction::LessEqual),
+                stencil: Default::default(),
+                bias: Default::default(),
+            }),
+            multisample: Default::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &shader,
+                entry_point: Some("fs_edge"),
+                compilation_options: Default::default(),
+                targets: &[Some(wgpu::ColorTargetState { format: COLOR_FORMAT, blend: None, write_mask: wgpu::ColorWrites::RED })],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        (pipeline, scene_layout)
     }
 
     fn downsample_pipeline(device: &wgpu::Device, aa: Antialiasing) -> (wgpu::RenderPipeline, wgpu::BindGroupLayout) {
@@ -356,8 +444,29 @@ impl Renderer {
             contents: bytemuck::cast_slice(&mesh.indices),
             usage: wgpu::BufferUsages::INDEX,
         });
+        let edges = match self.antialiasing.analytic_edges {
+            true => {
+                let found;
+                let edges = if mesh.feature_edges.is_empty() {
+                    found = mesh.fold_edges();
+                    &found
+                } else {
+                    &mesh.feature_edges
+                };
+                let quads: Vec<EdgeVertex> = edges.iter().flat_map(|&[a, b]| (0..6).map(move |c| EdgeVertex { a, b, corner: c as f32 })).collect();
+                (!quads.is_empty()).then(|| {
+                    let buffer = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                        label: Some("mesh feature edges"),
+                        contents: bytemuck::cast_slice(&quads),
+                        usage: wgpu::BufferUsages::VERTEX,
+                    });
+                    (buffer, quads.len() as u32)
+                })
+            }
+            false => None,
+        };
         let mut meshes = self.meshes.write().map_err(|_| poisoned())?;
-        meshes.push(GpuMesh { vertices, indices, index_count: mesh.indices.len() as u32 });
+        meshes.push(GpuMesh { vertices, indices, index_count: mesh.indices.len() as u32, edges });
         Ok(MeshId(meshes.len() - 1))
     }
 
@@ -423,7 +532,43 @@ impl Renderer {
         }
         let t = &res.targets[ti];
         let mut encoder = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame") });
-        self.draw_scene(&mut encoder, res, &meshes, scene, &self.shade_pipeline, &t.scene_view, t.resolve_view.as_ref(), &t.scene_depth_view);
+        let keep_depth = t.edges.is_some();
+        self.draw_scene(&mut encoder, res, &meshes, scene, &self.shade_pipeline, &t.scene_view, t.resolve_view.as_ref(), &t.scene_depth_view, keep_depth);
+        if let (Some((pipeline, _)), Some((bind_group, scene_texture, view))) = (&self.edge_pipeline, &t.edges) {
+            encoder.copy_texture_to_texture(
+                wgpu::TexelCopyTextureInfo { texture: scene_texture, mip_level: 0, origin: wgpu::Origin3d::ZERO, aspect: wgpu::TextureAspect::All },
+                wgpu::TexelCopyTextureInfo { texture: &t.output, mip_level: 0, origin: wgpu::Origin3d::ZERO, aspect: wgpu::TextureAspect::All },
+                wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+            );
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("edges"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations { load: wgpu::LoadOp::Load, store: wgpu::StoreOp::Store },
+                })],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &t.scene_depth_view,
+                    depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Load, store: wgpu::StoreOp::Discard }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(0, &res.view_bind_group, &[]);
+            pass.set_bind_group(1, bind_group, &[]);
+            let stride = size_of::<InstanceRaw>() as u64;
+            for &i in &res.draw_order {
+                if let Some((edges, count)) = &meshes[scene.instances[i].mesh.0].edges {
+                    pass.set_vertex_buffer(0, edges.slice(..));
+                    pass.set_vertex_buffer(1, res.instance_buffer.slice(i as u64 * stride..(i as u64 + 1) * stride));
+                    pass.draw(0..*count, 0..1);
+                }
+            }
+        }
         if let (Some((pipeline, _)), Some((bind_group, view))) = (&self.downsample, &t.downsample) {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("downsample"),
@@ -439,7 +584,7 @@ impl Renderer {
         }
         copy_to_buffer(&mut encoder, &t.output, &t.readback, width, height, 1);
         if let (Some(d), true) = (&t.depth, with_depth) {
-            self.draw_scene(&mut encoder, res, &meshes, scene, &self.depth_pipeline, &d.color_view, None, &d.depth_view);
+            self.draw_scene(&mut encoder, res, &meshes, scene, &self.depth_pipeline, &d.color_view, None, &d.depth_view, false);
             copy_to_buffer(&mut encoder, &d.color, &d.readback, width, height, 4);
         }
         let submission = self.queue.submit([encoder.finish()]);
@@ -467,13 +612,17 @@ impl Renderer {
         color: &wgpu::TextureView,
         resolve: Option<&wgpu::TextureView>,
         depth: &wgpu::TextureView,
+        keep_depth: bool,
     ) {
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("scene"),
             color_attachments: &[Some(color_attachment(color, resolve))],
             depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                 view: depth,
-                depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Discard }),
+                depth_ops: Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(1.0),
+                    store: if keep_depth { wgpu::StoreOp::Store } else { wgpu::StoreOp::Discard },
+                }),
                 stencil_ops: None,
             }),
             timestamp_writes: None,
@@ -541,10 +690,11 @@ impl Renderer {
 
     fn targets(&self, width: u32, height: u32) -> Targets {
         use wgpu::TextureUsages as U;
-        let Antialiasing { msaa, supersample } = self.antialiasing;
+        let Antialiasing { msaa, supersample, analytic_edges } = self.antialiasing;
         let (sw, sh) = (width * supersample, height * supersample);
-        // The single-sampled render is read back directly, or box-filtered down when supersampling.
-        let single_usage = if supersample > 1 { U::RENDER_ATTACHMENT | U::TEXTURE_BINDING } else { U::RENDER_ATTACHMENT | U::COPY_SRC };
+        // The single-sampled render is read back directly, or box-filtered down when supersampling,
+        // or read by the edge pass and copied to the texture it draws into.
+        let single_usage = if supersample > 1 || analytic_edges { U::RENDER_ATTACHMENT | U::TEXTURE_BINDING | U::COPY_SRC } else { U::RENDER_ATTACHMENT | U::COPY_SRC };
         let scene = self.texture("scene", sw, sh, msaa, COLOR_FORMAT, if msaa > 1 { U::RENDER_ATTACHMENT } else { single_usage });
         let scene_view = scene.create_view(&Default::default());
         let scene_depth_view = self.texture("scene depth", sw, sh, msaa, DEPTH_FORMAT, U::RENDER_ATTACHMENT).create_view(&Default::default());
@@ -569,7 +719,21 @@ impl Renderer {
             }
             None => (single, None),
         };
-        Targets { width, height, scene_view, scene_depth_view, resolve_view, downsample, output, readback: self.readback_buffer(width, height, 1), depth: None }
+        let (output, edges) = match &self.edge_pipeline {
+            Some((_, layout)) => {
+                let input = output.create_view(&Default::default());
+                let bind_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                    label: Some("edges scene"),
+                    layout,
+                    entries: &[wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(&input) }],
+                });
+                let edged = self.texture("edges output", width, height, 1, COLOR_FORMAT, U::RENDER_ATTACHMENT | U::COPY_DST | U::COPY_SRC);
+                let view = edged.create_view(&Default::default());
+                (edged, Some((bind_group, output, view)))
+            }
+            None => (output, None),
+        };
+        Targets { width, height, scene_view, scene_depth_view, resolve_view, downsample, output, readback: self.readback_buffer(width, height, 1), depth: None, edges }
     }
 
     fn depth_targets(&self, width: u32, height: u32) -> DepthTargets {

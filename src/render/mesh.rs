@@ -35,6 +35,11 @@ pub struct Mesh {
     pub vertices: Vec<Vertex>,
     /// Triangles, three indices each, counter-clockwise seen from outside.
     pub indices: Vec<u32>,
+    /// The creases an image can show as a step (model-local end points, m), which the renderer
+    /// anti-aliases analytically: for an extrusion, every ring at both ends and the vertical
+    /// edges where a ring turns by more than [`FEATURE_ANGLE_RAD`]. When empty, the renderer
+    /// finds them from the triangles ([`Mesh::fold_edges`]).
+    pub feature_edges: Vec<[[f32; 3]; 2]>,
 }
 
 impl Mesh {
@@ -112,6 +117,7 @@ impl Mesh {
         // The outline's wall faces out of the ring, a hole's wall into the hole.
         for (i, ring) in rings.iter().enumerate() {
             mesh.push_wall(ring, z0, z1, i == 0);
+            mesh.push_ring_edges(ring, z0, z1);
         }
         Ok(mesh)
     }
@@ -141,13 +147,72 @@ impl Mesh {
         let base = self.vertices.len() as u32;
         self.vertices.extend(other.vertices);
         self.indices.extend(other.indices.into_iter().map(|i| i + base));
+        self.feature_edges.extend(other.feature_edges);
+    }
+
+    /// The edges of `ring` at heights `z` and `z0`, and the vertical edges from `z0` to
+    /// `z` where it turns by more than [`FEATURE_ANGLE_RAD`].
+    fn push_ring_edges(&mut self, ring: &Polygon, z0: f64, z: f64) {
+        let p = &ring.points;
+        let n = p.len();
+        let cos_max = FEATURE_ANGLE_RAD.cos();
+        for i in 0..n {
+            let (a, b, c) = (p[(i + n - 1) % n], p[i], p[(i + 1) % n]);
+            self.feature_edges.push([[b.x, b.y, z0], [c.x, c.y, z0]].map(|q| q.map(|v| v as f32)));
+            self.feature_edges.push([[b.x, b.y, z], [c.x, c.y, z]].map(|q| q.map(|v| v as f32)));
+            let (d0, d1) = (b - a, c - b);
+            let (l0, l1) = (d0.norm(), d1.norm());
+            if l0 > 0.0 && l1 > 0.0 && d0.dot(&d1) / (l0 * l1) < cos_max {
+                self.feature_edges.push([[b.x, b.y, z0], [b.x, b.y, z]].map(|q| q.map(|v| v as f32)));
+            }
+        }
     }
 
     /// Number of triangles.
     pub fn triangle_count(&self) -> usize {
         self.indices.len() / 3
     }
+
+    /// The edges where the surface folds by more than [`FEATURE_ANGLE_RAD`] or
+    /// ends (an edge of one triangle only): the creases an image can show as a step, such as a
+    /// frame's rims, a box's edges and hole outlines; not the small folds between the facets of a
+    /// tessellated curve nor the diagonals inside a flat face. Vertices are matched by exact
+    /// position; the edges come sorted, so the list is the same run to run. A triangulation with
+    /// T-junctions or zero-area triangles (as ear clipping makes along tessellated curves) shows
+    /// spurious edges inside flat faces: builders should fill [`Mesh::feature_edges`] instead.
+    pub fn fold_edges(&self) -> Vec<[[f32; 3]; 2]> {
+        use std::collections::BTreeMap;
+        let key = |i: u32| self.vertices[i as usize].position.map(f32::to_bits);
+        let mut ids: BTreeMap<[u32; 3], u32> = BTreeMap::new();
+        let mut positions: Vec<[f32; 3]> = Vec::new();
+        let mut id_of = |i: u32| {
+            *ids.entry(key(i)).or_insert_with(|| {
+                positions.push(self.vertices[i as usize].position);
+                positions.len() as u32 - 1
+            })
+        };
+        let mut faces: BTreeMap<(u32, u32), Vec<[f64; 3]>> = BTreeMap::new();
+        for t in self.indices.chunks_exact(3) {
+            // The face's stated normal: a sliver's recomputed one may flip in f32.
+            let n = self.vertices[t[0] as usize].normal.map(f64::from);
+            let v = [t[0], t[1], t[2]].map(&mut id_of);
+            for (a, b) in [(v[0], v[1]), (v[1], v[2]), (v[2], v[0])] {
+                if a != b {
+                    faces.entry((a.min(b), a.max(b))).or_default().push(n);
+                }
+            }
+        }
+        let cos_max = FEATURE_ANGLE_RAD.cos();
+        faces
+            .into_iter()
+            .filter(|(_, n)| n.len() != 2 || n[0][0] * n[1][0] + n[0][1] * n[1][1] + n[0][2] * n[1][2] < cos_max)
+            .map(|((a, b), _)| [positions[a as usize], positions[b as usize]])
+            .collect()
+    }
 }
+
+/// Fold angle above which a mesh edge is a feature edge (see [`Mesh::feature_edges`]).
+pub const FEATURE_ANGLE_RAD: f64 = 20.0 * std::f64::consts::PI / 180.0;
 
 fn vertex(p: [f64; 3], normal: [f32; 3]) -> Vertex {
     Vertex { position: p.map(|v| v as f32), normal }
@@ -205,6 +270,31 @@ mod tests {
                 assert!(worst < limit_m, "{name}: chord error {worst} m ≥ {limit_m} m in {shape:?}");
             }
         }
+    }
+
+    #[test]
+    fn a_box_has_twelve_feature_edges_and_a_frame_has_its_rims_and_corners() {
+        let cuboid = Mesh::cuboid([0.4, 0.3, 0.02]).unwrap();
+        assert_eq!(cuboid.feature_edges.len(), 12);
+        assert_eq!(cuboid.fold_edges().len(), 12);
+        let scenario = Scenario::default_embedded().unwrap();
+        let model = &scenario.frames[0];
+        let mesh = Mesh::frame(model).unwrap();
+        let edges = &mesh.feature_edges;
+        // Rims at the top and the bottom: as long together as twice every ring's perimeter.
+        let rims: f64 = edges
+            .iter()
+            .filter(|[a, b]| a[2] == b[2])
+            .map(|[a, b]| (((a[0] - b[0]) as f64).powi(2) + ((a[1] - b[1]) as f64).powi(2)).sqrt())
+            .sum();
+        let rings = std::iter::once(model.outline.to_polygon(MESH_SAGITTA_M)).chain(model.holes.iter().map(|h| h.to_polygon(MESH_SAGITTA_M)));
+        let perimeter: f64 = rings
+            .map(|p| p.edges().map(|(a, b)| (b - a).norm()).sum::<f64>())
+            .sum();
+        assert!((rims - 2.0 * perimeter).abs() < 1e-6 * perimeter, "rims {rims} m, 2 × perimeter {perimeter} m");
+        // Vertical edges only where a ring turns sharply: not along the tessellated arcs.
+        let verticals = edges.iter().filter(|[a, b]| a[2] != b[2]).count();
+        assert!(verticals < 100, "{verticals} vertical edges");
     }
 
     #[test]

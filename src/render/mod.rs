@@ -21,7 +21,7 @@ use nalgebra::Isometry3;
 
 pub use camera::{Camera, Intrinsics};
 pub use gpu::{Antialiasing, BACKEND_ENV, DepthImage, Frame, MeshId, Renderer};
-pub use mesh::{MESH_SAGITTA_M, Mesh, Vertex};
+pub use mesh::{FEATURE_ANGLE_RAD, MESH_SAGITTA_M, Mesh, Vertex};
 pub use sensor::Sensor;
 pub use views::{CellMeshes, cell_views, offline_camera, online_camera};
 
@@ -53,12 +53,17 @@ pub enum RenderError {
         message: String,
     },
     /// The anti-aliasing setting is not one the renderer supports.
-    #[error("anti-aliasing msaa = {msaa}, supersample = {supersample}: expected msaa 1 or 4 and supersample 1 to 4")]
+    #[error(
+        "anti-aliasing msaa = {msaa}, supersample = {supersample}, analytic edges {analytic_edges}: expected msaa 1 or 4 and \
+         supersample 1 to 4, and analytic edges only over msaa 1 and supersample 1"
+    )]
     Antialiasing {
         /// MSAA samples asked for.
         msaa: u32,
         /// Supersampling factor asked for.
         supersample: u32,
+        /// Whether analytic edge coverage was asked for.
+        analytic_edges: bool,
     },
     /// The image size is empty or too large for the device.
     #[error("a {width}×{height} image supersampled {supersample}× exceeds the device's {max}-pixel texture limit (or is empty)")]

@@ -246,7 +246,8 @@ impl Default for Light {
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RenderSettings {
-    /// MSAA samples per pixel: 1 or 4.
+    /// MSAA samples per pixel: 1 or 4. With 1 sample and no supersampling (the default), the
+    /// renderer anti-aliases the meshes' feature edges analytically (exact area coverage).
     pub msaa: u32,
     /// Supersampling factor per axis (1 = none): the frame is rendered this many times larger
     /// and box-filtered down.
@@ -255,7 +256,7 @@ pub struct RenderSettings {
 
 impl Default for RenderSettings {
     fn default() -> Self {
-        RenderSettings { msaa: 4, supersample: 1 }
+        RenderSettings { msaa: 1, supersample: 1 }
     }
 }
 
