@@ -1,7 +1,10 @@
 //! Milliseconds per frame, render + readback to a `GrayImage` (no sensor model), of the default
 //! scenario's two views: the online camera at 720×540 and the offline camera at 2592×1944, for
-//! each anti-aliasing setting worth comparing; the sensor model (noise) separately. The backend
-//! is whatever `Renderer::new` picks; pin one with `CELLTWIN_BACKEND=gl|vulkan`.
+//! the default anti-aliasing (`edges`: one sample per pixel plus analytic coverage along feature
+//! edges), the old default (`msaa4_ss1`) and one sample without anti-aliasing (`msaa1_ss1`, the
+//! floor); then the default with the sensor model (noise, so its cost is the difference) and
+//! with the depth map. The backend is whatever `Renderer::new` picks; pin one with
+//! `CELLTWIN_BACKEND=gl|vulkan`.
 
 use std::time::Duration;
 
@@ -29,8 +32,8 @@ fn bench(c: &mut Criterion) {
     let scenario = Scenario::default_embedded().expect("default scenario");
     let spec = &scenario.spec;
     let t = scenario.frames[0].thickness_m;
-    for (msaa, supersample) in [(1, 1), (4, 1), (4, 2)] {
-        let renderer = Renderer::new(Antialiasing { msaa, supersample }).expect("a graphics adapter");
+    for (label, aa) in [("edges", Antialiasing::ANALYTIC_EDGES), ("msaa4_ss1", Antialiasing::sampled(4, 1)), ("msaa1_ss1", Antialiasing::sampled(1, 1))] {
+        let renderer = Renderer::new(aa).expect("a graphics adapter");
         let meshes = CellMeshes::upload(&renderer, &scenario).expect("meshes");
         let backend = renderer.backend();
         for (name, camera, wd) in [
@@ -38,7 +41,7 @@ fn bench(c: &mut Criterion) {
             ("2592x1944", offline_camera(spec, t), spec.cameras.offline.working_distance_mm),
         ] {
             let scene = view(&scenario, &meshes, &camera, meshes.stand, wd);
-            c.bench_function(&format!("{backend}/msaa{msaa}_ss{supersample}/{name}"), |b| {
+            c.bench_function(&format!("{backend}/{label}/{name}"), |b| {
                 b.iter(|| renderer.render_ideal(&scene, &camera, 1.0, false).expect("render"))
             });
         }
@@ -49,6 +52,7 @@ fn bench(c: &mut Criterion) {
     let scene = view(&scenario, &meshes, &camera, meshes.stand, spec.cameras.offline.working_distance_mm);
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     let sensor = Sensor::from_spec(&spec.cameras.offline);
+    c.bench_function(&format!("{}/default/2592x1944", renderer.backend()), |b| b.iter(|| renderer.render_ideal(&scene, &camera, 1.0, false).expect("render")));
     c.bench_function(&format!("{}/default/2592x1944_with_noise", renderer.backend()), |b| {
         b.iter(|| renderer.render(&scene, &camera, &sensor, false, &mut rng).expect("render"))
     });

@@ -105,24 +105,21 @@ fn inverse_normal_cdf(p: f64) -> f64 {
     }
 }
 
-/// Fill `indices` with independent uniform 16-bit table indices from `rng` (little-endian pairs
-/// of its bytes, so the stream is the same on every platform).
-fn draw_indices(indices: &mut [u16], bytes: &mut Vec<u8>, rng: &mut impl Rng) {
-    bytes.resize(indices.len() * 2, 0);
-    rng.fill_bytes(bytes);
-    for (i, b) in indices.iter_mut().zip(bytes.chunks_exact(2)) {
-        *i = u16::from_le_bytes([b[0], b[1]]);
-    }
-}
-
-/// Add N(0, σ²) noise to an 8-bit image and round back, row by row.
+/// Add N(0, σ²) noise to an 8-bit image and round back, row by row. The image is integral, so
+/// round(v + σz) = v + round(σz): the rounded, scaled table is built once per call and the
+/// per-pixel work is an integer add. Each 64-bit draw from `rng` gives four 16-bit indices
+/// (little-endian order), so the stream is the same on every platform.
 fn add_noise_u8(image: &mut GrayImage, w: usize, sigma: f32, rng: &mut impl Rng) {
     let table = standard_normal_table();
-    let (mut indices, mut bytes) = (vec![0u16; w], Vec::with_capacity(2 * w));
+    let offsets: Vec<i16> = table.iter().map(|&z| (sigma * z).round().clamp(-512.0, 512.0) as i16).collect();
+    let mut words = vec![0u64; w.div_ceil(4)];
     for row in image.chunks_exact_mut(w) {
-        draw_indices(&mut indices, &mut bytes, rng);
-        for (v, &i) in row.iter_mut().zip(&indices) {
-            *v = (*v as f32 + sigma * table[i as usize]).round().clamp(0.0, 255.0) as u8;
+        rng.fill(&mut words[..]);
+        for (pixels, &word) in row.chunks_mut(4).zip(&words) {
+            for (k, v) in pixels.iter_mut().enumerate() {
+                let i = (word >> (16 * k)) as u16;
+                *v = (*v as i16 + offsets[i as usize]).clamp(0, 255) as u8;
+            }
         }
     }
 }
@@ -130,11 +127,13 @@ fn add_noise_u8(image: &mut GrayImage, w: usize, sigma: f32, rng: &mut impl Rng)
 /// Add N(0, σ²) noise to float grey levels, row by row.
 fn add_noise_f32(values: &mut [f32], w: usize, sigma: f32, rng: &mut impl Rng) {
     let table = standard_normal_table();
-    let (mut indices, mut bytes) = (vec![0u16; w], Vec::with_capacity(2 * w));
+    let mut words = vec![0u64; w.div_ceil(4)];
     for row in values.chunks_exact_mut(w) {
-        draw_indices(&mut indices, &mut bytes, rng);
-        for (v, &i) in row.iter_mut().zip(&indices) {
-            *v += sigma * table[i as usize];
+        rng.fill(&mut words[..]);
+        for (pixels, &word) in row.chunks_mut(4).zip(&words) {
+            for (k, v) in pixels.iter_mut().enumerate() {
+                *v += sigma * table[(word >> (16 * k)) as u16 as usize];
+            }
         }
     }
 }

@@ -31,7 +31,9 @@ struct VertexIn {
 struct VertexOut {
     @builtin(position) clip: vec4<f32>,
     @location(0) p: vec3<f32>,
-    @location(1) n: vec3<f32>,
+    // Meshes have flat normals (one per face, unit length, rigidly moved): no interpolation and
+    // no normalisation needed.
+    @location(1) @interpolate(flat) n: vec3<f32>,
     @location(2) @interpolate(flat) albedo: f32,
 };
 
@@ -66,19 +68,24 @@ fn vs_scene(v: VertexIn) -> VertexOut {
 //   off by e/c (under 3 % for the cameras of seed 000), and the exact mean of the clipped cosine:
 //   p.z / c² · (a·α + b·sin α) / π  with cos α = −a / b, which is 0 for a ≤ −b (the surface
 //   faces away from the whole ring) and a for a ≥ b.
-// No loops and no library transcendentals: llvmpipe runs both sides of a branch, so every path
-// must be cheap; acos is the Abramowitz–Stegun 4.4.45 polynomial (error < 7e-5 rad).
+// No loops and no library transcendentals: llvmpipe runs both sides of a branch, so both forms
+// are evaluated and selected, sharing one division; acos is the Abramowitz–Stegun 4.4.45
+// polynomial (error < 7e-5 rad).
 fn ring_irradiance(p: vec3<f32>, n: vec3<f32>, r2: f32) -> f32 {
     let a = -dot(n, p);
-    let b = sqrt(r2 * dot(n.xy, n.xy));
+    let b2 = r2 * dot(n.xy, n.xy);
     let c = dot(p, p) + r2;
-    if (a >= b) {
-        let q = c * c - 4.0 * r2 * dot(p.xy, p.xy);
-        return p.z * (a * c + 2.0 * r2 * dot(n.xy, p.xy)) / (q * sqrt(q));
-    }
-    let t = clamp(a / b, -1.0, 1.0);
+    // a ≥ b = √b2 ≥ 0
+    let whole = a >= 0.0 && a * a >= b2;
+    let q = c * c - 4.0 * r2 * dot(p.xy, p.xy);
+    let whole_num = a * c + 2.0 * r2 * dot(n.xy, p.xy);
+    let inv_b = inverseSqrt(max(b2, 1e-30));
+    let t = clamp(a * inv_b, -1.0, 1.0);
     let alpha = acos_fast(-t);
-    return p.z * b * (t * alpha + sqrt(1.0 - t * t)) / (3.14159265 * c * c);
+    let part_num = b2 * inv_b * (t * alpha + sqrt(1.0 - t * t));
+    let num = select(part_num, whole_num, whole);
+    let den = select(3.14159265 * c * c, q * sqrt(q), whole);
+    return p.z * num / den;
 }
 
 fn acos_fast(x: f32) -> f32 {
@@ -89,7 +96,7 @@ fn acos_fast(x: f32) -> f32 {
 
 @fragment
 fn fs_shade(f: VertexOut) -> @location(0) vec4<f32> {
-    let irradiance = ring_irradiance(f.p, normalize(f.n), view.light.w);
+    let irradiance = ring_irradiance(f.p, f.n, view.light.w);
     let radiance = f.albedo * (view.light.x + view.light.y * irradiance) * view.light.z;
     return vec4<f32>(radiance, 0.0, 0.0, 1.0);
 }
