@@ -34,7 +34,8 @@ impl Sensor {
 /// noise. Distorted pixels whose ideal source lies outside the render take the nearest edge
 /// pixel.
 ///
-/// The noise is one independent N(0, σ²) draw per pixel: a 16-bit index from `rng` picks one of
+/// The noise is one independent N(0, σ²) draw per pixel: a 16-bit index from a fast stream
+/// seeded by `rng` (see `IndexStream`) picks one of
 /// [`NOISE_TABLE_LEN`] equiprobable quantiles of the standard normal distribution (its inverse
 /// CDF at (i + ½)/2¹⁶, rescaled to unit variance), so the draws are Gaussian to within the
 /// 2⁻¹⁶ quantisation of the CDF and are truncated at ±4.2σ (a 3·10⁻⁵ tail).
@@ -49,7 +50,7 @@ pub fn apply(image: &mut GrayImage, intrinsics: &Intrinsics, sensor: &Sensor, rn
     let (w, h) = (w as usize, h as usize);
     if !distorted && !blurred {
         // Noise alone: straight from the 8-bit render, one row at a time.
-        add_noise_u8(image, w, sensor.noise_sigma as f32, rng);
+        add_noise_u8(image, sensor.noise_sigma as f32, rng);
         return;
     }
     let mut values: Vec<f32> = image.as_raw().iter().map(|&v| v as f32).collect();
@@ -60,7 +61,7 @@ pub fn apply(image: &mut GrayImage, intrinsics: &Intrinsics, sensor: &Sensor, rn
         gaussian_blur(&mut values, w, h, sensor.defocus_px);
     }
     if noisy {
-        add_noise_f32(&mut values, w, sensor.noise_sigma as f32, rng);
+        add_noise_f32(&mut values, sensor.noise_sigma as f32, rng);
     }
     for (dst, v) in image.iter_mut().zip(&values) {
         *dst = v.round().clamp(0.0, 255.0) as u8;
@@ -86,10 +87,9 @@ fn standard_normal_table() -> &'static [f32; NOISE_TABLE_LEN] {
     })
 }
 
-/// Φ⁻¹(p) for 0 < p < 1: Acklam's rational approximation (relative error < 1.2·10⁻⁹), refined by
-/// one Halley step on erfc.
+/// Φ⁻¹(p) for 0 < p < 1: Acklam's rational approximation (relative error < 1.2·10⁻⁹).
 fn inverse_normal_cdf(p: f64) -> f64 {
-    const A: [f64; 6] = [-3.969683028665376e+01, 2.209460984245205e+02, -2.759285104469687e+02, 1.383577518672690e+02, -3.066479806614716e+01, 2.506628277459239e+00];
+    const A: [f64; 6] = [-3.969683028665376e+01, 2.209460984245205e+02, -2.759285104469687e+02, 1.38357751867269e+02, -3.066479806614716e+01, 2.506628277459239e+00];
     const B: [f64; 5] = [-5.447609879822406e+01, 1.615858368580409e+02, -1.556989798598866e+02, 6.680131188771972e+01, -1.328068155288572e+01];
     const C: [f64; 6] = [-7.784894002430293e-03, -3.223964580411365e-01, -2.400758277161838e+00, -2.549732539343734e+00, 4.374664141464968e+00, 2.938163982698783e+00];
     const D: [f64; 4] = [7.784695709041462e-03, 3.224671290700398e-01, 2.445134137142996e+00, 3.754408661907416e+00];
@@ -105,35 +105,68 @@ fn inverse_normal_cdf(p: f64) -> f64 {
     }
 }
 
-/// Add N(0, σ²) noise to an 8-bit image and round back, row by row. The image is integral, so
+/// The stream of table indices: xoshiro256++ (Blackman & Vigna), seeded with 256 bits drawn from
+/// the caller's RNG, so a frame's noise follows the trial's seed; about ten times faster per bit
+/// than ChaCha8, and of more than enough statistical quality for 16-bit indices. Each 64-bit
+/// output gives four indices, low bits first.
+struct IndexStream([u64; 4]);
+
+impl IndexStream {
+    fn from_rng(rng: &mut impl Rng) -> IndexStream {
+        let mut state = [0u64; 4];
+        while state == [0; 4] {
+            rng.fill(&mut state[..]);
+        }
+        IndexStream(state)
+    }
+
+    #[inline(always)]
+    fn next(&mut self) -> u64 {
+        let s = &mut self.0;
+        let result = s[0].wrapping_add(s[3]).rotate_left(23).wrapping_add(s[0]);
+        let t = s[1] << 17;
+        s[2] ^= s[0];
+        s[3] ^= s[1];
+        s[1] ^= s[2];
+        s[0] ^= s[3];
+        s[2] ^= t;
+        s[3] = s[3].rotate_left(45);
+        result
+    }
+}
+
+/// Add N(0, σ²) noise to an 8-bit image and round back. The image is integral, so
 /// round(v + σz) = v + round(σz): the rounded, scaled table is built once per call and the
-/// per-pixel work is an integer add. Each 64-bit draw from `rng` gives four 16-bit indices
-/// (little-endian order), so the stream is the same on every platform.
-fn add_noise_u8(image: &mut GrayImage, w: usize, sigma: f32, rng: &mut impl Rng) {
+/// per-pixel work is an integer add and a clamp.
+fn add_noise_u8(image: &mut GrayImage, sigma: f32, rng: &mut impl Rng) {
     let table = standard_normal_table();
-    let offsets: Vec<i16> = table.iter().map(|&z| (sigma * z).round().clamp(-512.0, 512.0) as i16).collect();
-    let mut words = vec![0u64; w.div_ceil(4)];
-    for row in image.chunks_exact_mut(w) {
-        rng.fill(&mut words[..]);
-        for (pixels, &word) in row.chunks_mut(4).zip(&words) {
-            for (k, v) in pixels.iter_mut().enumerate() {
-                let i = (word >> (16 * k)) as u16;
-                *v = (*v as i16 + offsets[i as usize]).clamp(0, 255) as u8;
-            }
+    let mut offsets = Box::new([0i16; NOISE_TABLE_LEN]);
+    for (o, &z) in offsets.iter_mut().zip(table.iter()) {
+        *o = (sigma * z).round().clamp(-512.0, 512.0) as i16;
+    }
+    // Saturation by lookup, not by a data-dependent branch (dark images clip half their draws).
+    let mut saturate = [0u8; 256 + 2 * 512];
+    for (i, s) in saturate.iter_mut().enumerate() {
+        *s = (i as i32 - 512).clamp(0, 255) as u8;
+    }
+    let mut stream = IndexStream::from_rng(rng);
+    for pixels in image.chunks_mut(4) {
+        let word = stream.next();
+        for (k, v) in pixels.iter_mut().enumerate() {
+            let sum = *v as i16 + offsets[(word >> (16 * k)) as u16 as usize] + 512;
+            *v = saturate[sum as u16 as usize % saturate.len()];
         }
     }
 }
 
-/// Add N(0, σ²) noise to float grey levels, row by row.
-fn add_noise_f32(values: &mut [f32], w: usize, sigma: f32, rng: &mut impl Rng) {
+/// Add N(0, σ²) noise to float grey levels.
+fn add_noise_f32(values: &mut [f32], sigma: f32, rng: &mut impl Rng) {
     let table = standard_normal_table();
-    let mut words = vec![0u64; w.div_ceil(4)];
-    for row in values.chunks_exact_mut(w) {
-        rng.fill(&mut words[..]);
-        for (pixels, &word) in row.chunks_mut(4).zip(&words) {
-            for (k, v) in pixels.iter_mut().enumerate() {
-                *v += sigma * table[(word >> (16 * k)) as u16 as usize];
-            }
+    let mut stream = IndexStream::from_rng(rng);
+    for pixels in values.chunks_mut(4) {
+        let word = stream.next();
+        for (k, v) in pixels.iter_mut().enumerate() {
+            *v += sigma * table[(word >> (16 * k)) as u16 as usize];
         }
     }
 }
