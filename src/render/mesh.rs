@@ -91,6 +91,7 @@ impl Mesh {
         }
         let mut triangles: Vec<u32> = Vec::new();
         earcut::Earcut::new().earcut(flat.iter().copied(), &hole_starts, &mut triangles);
+        delaunay_flips(&flat, &mut triangles);
 
         let mut mesh = Mesh::default();
         let expected = rings[0].area() - rings[1..].iter().map(Polygon::area).sum::<f64>();
@@ -218,6 +219,67 @@ fn vertex(p: [f64; 3], normal: [f32; 3]) -> Vertex {
     Vertex { position: p.map(|v| v as f32), normal }
 }
 
+/// Lawson's edge flips: turn a triangulation of a polygon with holes into its constrained
+/// Delaunay triangulation (boundary edges are never flipped). Ear clipping leaves long slivers
+/// across the face, each of which a tiled rasteriser (llvmpipe) bins into every tile it crosses;
+/// Delaunay triangles are as fat as the boundary allows. Area and boundary are unchanged.
+fn delaunay_flips(points: &[[f64; 2]], triangles: &mut [u32]) {
+    let p = |i: u32| points[i as usize];
+    for t in triangles.chunks_exact_mut(3) {
+        if signed_area(p(t[0]), p(t[1]), p(t[2])) < 0.0 {
+            t.swap(1, 2);
+        }
+    }
+    let count = triangles.len() / 3;
+    // Passes until no flip; each pass flips each triangle at most once. Capped against cycles
+    // among nearly cocircular points.
+    for _ in 0..200 {
+        let mut edges: std::collections::HashMap<(u32, u32), (usize, usize)> = std::collections::HashMap::with_capacity(3 * count);
+        for t in 0..count {
+            for k in 0..3 {
+                let (a, b) = (triangles[3 * t + k], triangles[3 * t + (k + 1) % 3]);
+                edges.insert((a, b), (t, k));
+            }
+        }
+        let mut keys: Vec<(u32, u32)> = edges.keys().copied().filter(|&(a, b)| a < b).collect();
+        keys.sort_unstable();
+        let mut touched = vec![false; count];
+        let mut flipped = false;
+        for (a, b) in keys {
+            let (Some(&(t1, k1)), Some(&(t2, k2))) = (edges.get(&(a, b)), edges.get(&(b, a))) else { continue };
+            if touched[t1] || touched[t2] {
+                continue;
+            }
+            // t1 = (a, b, c), t2 = (b, a, d), both counter-clockwise.
+            let c = triangles[3 * t1 + (k1 + 2) % 3];
+            let d = triangles[3 * t2 + (k2 + 2) % 3];
+            if !in_circle(p(a), p(b), p(c), p(d)) || signed_area(p(a), p(d), p(c)) <= 0.0 || signed_area(p(b), p(c), p(d)) <= 0.0 {
+                continue;
+            }
+            triangles[3 * t1..3 * t1 + 3].copy_from_slice(&[a, d, c]);
+            triangles[3 * t2..3 * t2 + 3].copy_from_slice(&[b, c, d]);
+            (touched[t1], touched[t2], flipped) = (true, true, true);
+        }
+        if !flipped {
+            break;
+        }
+    }
+}
+
+/// Whether `d` lies strictly inside the circle through the counter-clockwise `a`, `b`, `c`, by a
+/// margin relative to the determinant's terms (so that cocircular points never flip back and forth).
+fn in_circle(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> bool {
+    let r = |q: [f64; 2]| {
+        let (x, y) = (q[0] - d[0], q[1] - d[1]);
+        [x, y, x * x + y * y]
+    };
+    let (a, b, c) = (r(a), r(b), r(c));
+    let terms = [a[0] * (b[1] * c[2] - b[2] * c[1]), a[1] * (b[2] * c[0] - b[0] * c[2]), a[2] * (b[0] * c[1] - b[1] * c[0])];
+    let det: f64 = terms.iter().sum();
+    let scale: f64 = terms.iter().map(|t| t.abs()).sum();
+    det > 1e-9 * scale
+}
+
 fn signed_area(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> f64 {
     ((b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1])) / 2.0
 }
@@ -295,6 +357,26 @@ mod tests {
         // Vertical edges only where a ring turns sharply: not along the tessellated arcs.
         let verticals = edges.iter().filter(|[a, b]| a[2] != b[2]).count();
         assert!(verticals < 100, "{verticals} vertical edges");
+    }
+
+    #[test]
+    fn the_faces_are_delaunay_not_slivers() {
+        let scenario = Scenario::default_embedded().unwrap();
+        let mesh = Mesh::frame(&scenario.frames[0]).unwrap();
+        // Top-face triangles: their summed bounding-box perimeter, a proxy for the tiles a tiled
+        // rasteriser bins them into; ear clipping gave 68 m for frame-a, the flips 37 m.
+        let top: f64 = mesh
+            .indices
+            .chunks_exact(3)
+            .filter(|t| mesh.vertices[t[0] as usize].normal[2] > 0.5)
+            .map(|t| {
+                let q = t.iter().map(|&i| mesh.vertices[i as usize].position).collect::<Vec<_>>();
+                let ext = |k: usize| q.iter().map(|v| v[k]).fold(f32::MIN, f32::max) - q.iter().map(|v| v[k]).fold(f32::MAX, f32::min);
+                2.0 * (ext(0) + ext(1)) as f64
+            })
+            .sum();
+        println!("summed bounding-box perimeter of the top face's triangles: {top:.3} m");
+        assert!(top < 45.0, "{top} m");
     }
 
     #[test]
