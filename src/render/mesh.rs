@@ -35,6 +35,11 @@ pub struct Mesh {
     pub vertices: Vec<Vertex>,
     /// Triangles, three indices each, counter-clockwise seen from outside.
     pub indices: Vec<u32>,
+    /// The creases an image can show as a step (model-local end points, m), which the renderer
+    /// anti-aliases analytically: for an extrusion, every ring at both ends and the vertical
+    /// edges where a ring turns by more than [`FEATURE_ANGLE_RAD`]. When empty, the renderer
+    /// finds them from the triangles ([`Mesh::fold_edges`]).
+    pub feature_edges: Vec<[[f32; 3]; 2]>,
 }
 
 impl Mesh {
@@ -86,6 +91,7 @@ impl Mesh {
         }
         let mut triangles: Vec<u32> = Vec::new();
         earcut::Earcut::new().earcut(flat.iter().copied(), &hole_starts, &mut triangles);
+        delaunay_flips(&flat, &mut triangles);
 
         let mut mesh = Mesh::default();
         let expected = rings[0].area() - rings[1..].iter().map(Polygon::area).sum::<f64>();
@@ -112,6 +118,7 @@ impl Mesh {
         // The outline's wall faces out of the ring, a hole's wall into the hole.
         for (i, ring) in rings.iter().enumerate() {
             mesh.push_wall(ring, z0, z1, i == 0);
+            mesh.push_ring_edges(ring, z0, z1);
         }
         Ok(mesh)
     }
@@ -141,16 +148,136 @@ impl Mesh {
         let base = self.vertices.len() as u32;
         self.vertices.extend(other.vertices);
         self.indices.extend(other.indices.into_iter().map(|i| i + base));
+        self.feature_edges.extend(other.feature_edges);
+    }
+
+    /// The edges of `ring` at heights `z` and `z0`, and the vertical edges from `z0` to
+    /// `z` where it turns by more than [`FEATURE_ANGLE_RAD`].
+    fn push_ring_edges(&mut self, ring: &Polygon, z0: f64, z: f64) {
+        let p = &ring.points;
+        let n = p.len();
+        let cos_max = FEATURE_ANGLE_RAD.cos();
+        for i in 0..n {
+            let (a, b, c) = (p[(i + n - 1) % n], p[i], p[(i + 1) % n]);
+            self.feature_edges.push([[b.x, b.y, z0], [c.x, c.y, z0]].map(|q| q.map(|v| v as f32)));
+            self.feature_edges.push([[b.x, b.y, z], [c.x, c.y, z]].map(|q| q.map(|v| v as f32)));
+            let (d0, d1) = (b - a, c - b);
+            let (l0, l1) = (d0.norm(), d1.norm());
+            if l0 > 0.0 && l1 > 0.0 && d0.dot(&d1) / (l0 * l1) < cos_max {
+                self.feature_edges.push([[b.x, b.y, z0], [b.x, b.y, z]].map(|q| q.map(|v| v as f32)));
+            }
+        }
     }
 
     /// Number of triangles.
     pub fn triangle_count(&self) -> usize {
         self.indices.len() / 3
     }
+
+    /// The edges where the surface folds by more than [`FEATURE_ANGLE_RAD`] or
+    /// ends (an edge of one triangle only): the creases an image can show as a step, such as a
+    /// frame's rims, a box's edges and hole outlines; not the small folds between the facets of a
+    /// tessellated curve nor the diagonals inside a flat face. Vertices are matched by exact
+    /// position; the edges come sorted, so the list is the same run to run. A triangulation with
+    /// T-junctions or zero-area triangles (as ear clipping makes along tessellated curves) shows
+    /// spurious edges inside flat faces: builders should fill [`Mesh::feature_edges`] instead.
+    pub fn fold_edges(&self) -> Vec<[[f32; 3]; 2]> {
+        use std::collections::BTreeMap;
+        let key = |i: u32| self.vertices[i as usize].position.map(f32::to_bits);
+        let mut ids: BTreeMap<[u32; 3], u32> = BTreeMap::new();
+        let mut positions: Vec<[f32; 3]> = Vec::new();
+        let mut id_of = |i: u32| {
+            *ids.entry(key(i)).or_insert_with(|| {
+                positions.push(self.vertices[i as usize].position);
+                positions.len() as u32 - 1
+            })
+        };
+        let mut faces: BTreeMap<(u32, u32), Vec<[f64; 3]>> = BTreeMap::new();
+        for t in self.indices.chunks_exact(3) {
+            // The face's stated normal: a sliver's recomputed one may flip in f32.
+            let n = self.vertices[t[0] as usize].normal.map(f64::from);
+            let v = [t[0], t[1], t[2]].map(&mut id_of);
+            for (a, b) in [(v[0], v[1]), (v[1], v[2]), (v[2], v[0])] {
+                if a != b {
+                    faces.entry((a.min(b), a.max(b))).or_default().push(n);
+                }
+            }
+        }
+        let cos_max = FEATURE_ANGLE_RAD.cos();
+        faces
+            .into_iter()
+            .filter(|(_, n)| n.len() != 2 || n[0][0] * n[1][0] + n[0][1] * n[1][1] + n[0][2] * n[1][2] < cos_max)
+            .map(|((a, b), _)| [positions[a as usize], positions[b as usize]])
+            .collect()
+    }
 }
+
+/// Fold angle above which a mesh edge is a feature edge (see [`Mesh::feature_edges`]).
+pub const FEATURE_ANGLE_RAD: f64 = 20.0 * std::f64::consts::PI / 180.0;
 
 fn vertex(p: [f64; 3], normal: [f32; 3]) -> Vertex {
     Vertex { position: p.map(|v| v as f32), normal }
+}
+
+/// Lawson's edge flips: turn a triangulation of a polygon with holes into its constrained
+/// Delaunay triangulation (boundary edges are never flipped). Ear clipping leaves long slivers
+/// across the face, each of which a tiled rasteriser (llvmpipe) bins into every tile it crosses;
+/// Delaunay triangles are as fat as the boundary allows. Area and boundary are unchanged.
+fn delaunay_flips(points: &[[f64; 2]], triangles: &mut [u32]) {
+    let p = |i: u32| points[i as usize];
+    for t in triangles.chunks_exact_mut(3) {
+        if signed_area(p(t[0]), p(t[1]), p(t[2])) < 0.0 {
+            t.swap(1, 2);
+        }
+    }
+    let count = triangles.len() / 3;
+    // Passes until no flip; each pass flips each triangle at most once. Capped against cycles
+    // among nearly cocircular points.
+    for _ in 0..200 {
+        let mut edges: std::collections::HashMap<(u32, u32), (usize, usize)> = std::collections::HashMap::with_capacity(3 * count);
+        for t in 0..count {
+            for k in 0..3 {
+                let (a, b) = (triangles[3 * t + k], triangles[3 * t + (k + 1) % 3]);
+                edges.insert((a, b), (t, k));
+            }
+        }
+        let mut keys: Vec<(u32, u32)> = edges.keys().copied().filter(|&(a, b)| a < b).collect();
+        keys.sort_unstable();
+        let mut touched = vec![false; count];
+        let mut flipped = false;
+        for (a, b) in keys {
+            let (Some(&(t1, k1)), Some(&(t2, k2))) = (edges.get(&(a, b)), edges.get(&(b, a))) else { continue };
+            if touched[t1] || touched[t2] {
+                continue;
+            }
+            // t1 = (a, b, c), t2 = (b, a, d), both counter-clockwise.
+            let c = triangles[3 * t1 + (k1 + 2) % 3];
+            let d = triangles[3 * t2 + (k2 + 2) % 3];
+            if !in_circle(p(a), p(b), p(c), p(d)) || signed_area(p(a), p(d), p(c)) <= 0.0 || signed_area(p(b), p(c), p(d)) <= 0.0 {
+                continue;
+            }
+            triangles[3 * t1..3 * t1 + 3].copy_from_slice(&[a, d, c]);
+            triangles[3 * t2..3 * t2 + 3].copy_from_slice(&[b, c, d]);
+            (touched[t1], touched[t2], flipped) = (true, true, true);
+        }
+        if !flipped {
+            break;
+        }
+    }
+}
+
+/// Whether `d` lies strictly inside the circle through the counter-clockwise `a`, `b`, `c`, by a
+/// margin relative to the determinant's terms (so that cocircular points never flip back and forth).
+fn in_circle(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> bool {
+    let r = |q: [f64; 2]| {
+        let (x, y) = (q[0] - d[0], q[1] - d[1]);
+        [x, y, x * x + y * y]
+    };
+    let (a, b, c) = (r(a), r(b), r(c));
+    let terms = [a[0] * (b[1] * c[2] - b[2] * c[1]), a[1] * (b[2] * c[0] - b[0] * c[2]), a[2] * (b[0] * c[1] - b[1] * c[0])];
+    let det: f64 = terms.iter().sum();
+    let scale: f64 = terms.iter().map(|t| t.abs()).sum();
+    det > 1e-9 * scale
 }
 
 fn signed_area(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> f64 {
@@ -205,6 +332,51 @@ mod tests {
                 assert!(worst < limit_m, "{name}: chord error {worst} m ≥ {limit_m} m in {shape:?}");
             }
         }
+    }
+
+    #[test]
+    fn a_box_has_twelve_feature_edges_and_a_frame_has_its_rims_and_corners() {
+        let cuboid = Mesh::cuboid([0.4, 0.3, 0.02]).unwrap();
+        assert_eq!(cuboid.feature_edges.len(), 12);
+        assert_eq!(cuboid.fold_edges().len(), 12);
+        let scenario = Scenario::default_embedded().unwrap();
+        let model = &scenario.frames[0];
+        let mesh = Mesh::frame(model).unwrap();
+        let edges = &mesh.feature_edges;
+        // Rims at the top and the bottom: as long together as twice every ring's perimeter.
+        let rims: f64 = edges
+            .iter()
+            .filter(|[a, b]| a[2] == b[2])
+            .map(|[a, b]| (((a[0] - b[0]) as f64).powi(2) + ((a[1] - b[1]) as f64).powi(2)).sqrt())
+            .sum();
+        let rings = std::iter::once(model.outline.to_polygon(MESH_SAGITTA_M)).chain(model.holes.iter().map(|h| h.to_polygon(MESH_SAGITTA_M)));
+        let perimeter: f64 = rings
+            .map(|p| p.edges().map(|(a, b)| (b - a).norm()).sum::<f64>())
+            .sum();
+        assert!((rims - 2.0 * perimeter).abs() < 1e-6 * perimeter, "rims {rims} m, 2 × perimeter {perimeter} m");
+        // Vertical edges only where a ring turns sharply: not along the tessellated arcs.
+        let verticals = edges.iter().filter(|[a, b]| a[2] != b[2]).count();
+        assert!(verticals < 100, "{verticals} vertical edges");
+    }
+
+    #[test]
+    fn the_faces_are_delaunay_not_slivers() {
+        let scenario = Scenario::default_embedded().unwrap();
+        let mesh = Mesh::frame(&scenario.frames[0]).unwrap();
+        // Top-face triangles: their summed bounding-box perimeter, a proxy for the tiles a tiled
+        // rasteriser bins them into; ear clipping gave 68 m for frame-a, the flips 37 m.
+        let top: f64 = mesh
+            .indices
+            .chunks_exact(3)
+            .filter(|t| mesh.vertices[t[0] as usize].normal[2] > 0.5)
+            .map(|t| {
+                let q = t.iter().map(|&i| mesh.vertices[i as usize].position).collect::<Vec<_>>();
+                let ext = |k: usize| q.iter().map(|v| v[k]).fold(f32::MIN, f32::max) - q.iter().map(|v| v[k]).fold(f32::MAX, f32::min);
+                2.0 * (ext(0) + ext(1)) as f64
+            })
+            .sum();
+        println!("summed bounding-box perimeter of the top face's triangles: {top:.3} m");
+        assert!(top < 45.0, "{top} m");
     }
 
     #[test]
