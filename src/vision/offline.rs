@@ -276,6 +276,10 @@ pub fn rect_from_corners(c: &[PointPx; 4]) -> RotatedRect {
 
 /// Half-height of the scan window across an edge, px.
 const SCAN_HALF: i64 = 4;
+/// Depth of the level samples beyond each end of the scan window, px.
+const LEVEL_DEPTH: i64 = 3;
+/// Number of neighbouring columns the local levels are averaged over (odd).
+const LEVEL_RUN: usize = 41;
 
 /// Mean grey levels inside and outside the coarse rectangle.
 fn side_levels(img: &GrayImage, rect: &RotatedRect) -> (f64, f64) {
@@ -331,11 +335,13 @@ fn outward_normal(a: PointPx, b: PointPx, center: PointPx) -> [f64; 2] {
 /// pixel column (or row, for steep sides) crossing the side, the covered fraction
 /// `(I − outside)/(inside − outside)` summed over a window across the edge gives the edge position
 /// at that column's centre exactly for a straight anti-aliased edge, whatever its sub-pixel phase.
+///
+/// The inside and outside levels are local: sampled just beyond the window on either side of the
+/// edge and averaged over [`LEVEL_RUN`] neighbouring columns, since a ring light falls off towards
+/// the image's edges (a frame's ends are a few per cent darker than its middle, which with one
+/// global level would pull the ends' edges inwards by a tenth of a pixel). `inside`/`outside` are
+/// the fallback where a column has no samples (at the image border).
 pub fn side_edge_points(img: &GrayImage, a: PointPx, b: PointPx, center: PointPx, inside: f64, outside: f64) -> Vec<PointPx> {
-    let contrast = inside - outside;
-    if contrast.abs() < 1e-6 {
-        return Vec::new();
-    }
     let outward = outward_normal(a, b, center);
     let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
     // Scan along the image axis closest to the edge normal.
@@ -347,22 +353,43 @@ pub fn side_edge_points(img: &GrayImage, a: PointPx, b: PointPx, center: PointPx
     let lo = along_a.min(along_b).ceil() as i64;
     let hi = along_a.max(along_b).floor() as i64;
     let raw = img.as_raw();
-    let mut points = Vec::with_capacity((hi - lo + 1).max(0) as usize);
+    let at = |s: i64, q: i64| raw[(if scan_columns { q * w + s } else { s * w + q }) as usize] as f64;
+    // Per column: the window, its summed grey level, and the level sums just outside it.
+    struct Column {
+        s: i64,
+        first: i64,
+        last: i64,
+        sum: f64,
+        before: f64,
+        after: f64,
+    }
+    let mut columns = Vec::with_capacity((hi - lo + 1).max(0) as usize);
     for s in lo.max(0)..=hi.min(len_along - 1) {
         let t = (s as f64 - along_a) / (along_b - along_a);
         let predicted = across_a + t * (across_b - across_a);
         let (first, last) = (predicted.round() as i64 - SCAN_HALF, predicted.round() as i64 + SCAN_HALF);
-        if first < 0 || last >= len_across {
+        if first - LEVEL_DEPTH < 0 || last + LEVEL_DEPTH >= len_across {
             continue;
         }
-        let covered: f64 = (first..=last)
-            .map(|q| {
-                let idx = if scan_columns { q * w + s } else { s * w + q };
-                (raw[idx as usize] as f64 - outside) / contrast
-            })
-            .sum();
-        let edge = if inside_before { first as f64 - 0.5 + covered } else { last as f64 + 0.5 - covered };
-        points.push(if scan_columns { [s as f64, edge] } else { [edge, s as f64] });
+        let sum = (first..=last).map(|q| at(s, q)).sum();
+        let before = (first - LEVEL_DEPTH..first).map(|q| at(s, q)).sum::<f64>() / LEVEL_DEPTH as f64;
+        let after = (last + 1..=last + LEVEL_DEPTH).map(|q| at(s, q)).sum::<f64>() / LEVEL_DEPTH as f64;
+        columns.push(Column { s, first, last, sum, before, after });
+    }
+    let window = (2 * SCAN_HALF + 1) as f64;
+    let mut points = Vec::with_capacity(columns.len());
+    for (i, c) in columns.iter().enumerate() {
+        let run = &columns[i.saturating_sub(LEVEL_RUN / 2)..(i + LEVEL_RUN / 2 + 1).min(columns.len())];
+        let mean = |f: fn(&Column) -> f64| run.iter().map(f).sum::<f64>() / run.len() as f64;
+        let (before, after) = (mean(|c| c.before), mean(|c| c.after));
+        let (inside_level, outside_level) = if run.is_empty() { (inside, outside) } else if inside_before { (before, after) } else { (after, before) };
+        let contrast = inside_level - outside_level;
+        if contrast.abs() < 1e-6 {
+            continue;
+        }
+        let covered = (c.sum - window * outside_level) / contrast;
+        let edge = if inside_before { c.first as f64 - 0.5 + covered } else { c.last as f64 + 0.5 - covered };
+        points.push(if scan_columns { [c.s as f64, edge] } else { [edge, c.s as f64] });
     }
     points
 }
