@@ -1,9 +1,8 @@
 //! Closed-loop trials per second on the 4 × 50 grasping experiment (fresh world, one online
 //! render, the locate, the cycle's physics; renderer, meshes, calibrations and plans built once):
 //!
-//! - `template_msaa4`: `scenarios/grasping-4x50.toml` as shipped (4× MSAA, seed 000's template
-//!   locate);
-//! - `outline_no_msaa`: `scenarios/grasping-4x50-fast.toml` (no MSAA) with the outline locate.
+//! - `outline`: `scenarios/grasping-4x50.toml` as shipped (the default whole-outline locate);
+//! - `template`: the same with seed 000's edge-template locate.
 //!
 //! Criterion's element throughput is trials per second; the bench also prints the mean
 //! wall-clock split by stage.
@@ -41,8 +40,8 @@ fn bench_config(c: &mut Criterion, name: &str, file: &str, locate: LocateMethod)
 }
 
 fn bench(c: &mut Criterion) {
-    bench_config(c, "template_msaa4", "grasping-4x50.toml", LocateMethod::Template);
-    bench_config(c, "outline_no_msaa", "grasping-4x50-fast.toml", LocateMethod::Outline);
+    bench_config(c, "outline", "grasping-4x50.toml", LocateMethod::Outline);
+    bench_config(c, "template", "grasping-4x50.toml", LocateMethod::Template);
 }
 
 criterion_group!(benches, bench);

@@ -34,9 +34,9 @@ pub struct RunArgs {
     /// Print the summary as JSON on stdout.
     #[arg(long)]
     pub json: bool,
-    /// How the online frame is located: `template` (seed 000's edge template) or `outline`
-    /// (the whole outline, as the offline stage measures it).
-    #[arg(long, value_enum, default_value = "template")]
+    /// How the online frame is located: `outline` (the whole outline, as the offline stage
+    /// measures it; the default) or `template` (seed 000's edge template at p4).
+    #[arg(long, value_enum, default_value = "outline")]
     pub locate: LocateArg,
     /// TCP compensation: `vector` (rigid body) or `paper` (eqs. 16-17 with the sign rule).
     #[arg(long, value_enum, default_value = "vector")]

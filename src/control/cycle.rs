@@ -62,11 +62,13 @@ impl PoseMm {
 #[serde(rename_all = "snake_case")]
 pub enum LocateMethod {
     /// Seed 000 §4.3: the edge template of the corner at p4, matched by the Hausdorff distance
-    /// ([`vision::locate`]).
-    #[default]
+    /// ([`vision::locate`]). Kept for comparison: on the 4 × 50 experiment it misses 1–1.5 % of
+    /// frame-a's placements (coarse score below the acceptance level).
     Template,
-    /// The whole outline measured as the offline stage measures it ([`vision::analyze`]): p4 and
-    /// the p1 → p4 angle of the fitted rectangle. Needs the whole frame in view.
+    /// The default: the whole outline measured as the offline stage measures it
+    /// ([`vision::analyze`]): p4 and the p1 → p4 angle of the fitted rectangle. Needs the whole
+    /// frame in view, as the online camera has it (176 × 132 mm for a 147 × 72 mm frame).
+    #[default]
     Outline,
 }
 
