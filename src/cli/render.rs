@@ -33,11 +33,10 @@ pub fn write_views(scenario: &Scenario, out: &Path) -> anyhow::Result<()> {
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let aa = renderer.antialiasing();
     println!(
-        "rendered `{}` on {} (msaa {} × supersample {}) in {:.0} ms:",
+        "rendered `{}` on {} ({}) in {:.0} ms:",
         scenario.spec.name,
         renderer.adapter_description(),
-        aa.msaa,
-        aa.supersample,
+        aa,
         start.elapsed().as_secs_f64() * 1e3
     );
     for (name, frame) in &views {

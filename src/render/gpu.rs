@@ -56,6 +56,16 @@ pub struct Antialiasing {
     pub analytic_edges: bool,
 }
 
+impl std::fmt::Display for Antialiasing {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.analytic_edges {
+            write!(f, "analytic edge coverage")
+        } else {
+            write!(f, "msaa {} × supersample {}", self.msaa, self.supersample)
+        }
+    }
+}
+
 impl Antialiasing {
     /// The default: one sample per pixel and analytic coverage along feature edges.
     pub const ANALYTIC_EDGES: Antialiasing = Antialiasing { msaa: 1, supersample: 1, analytic_edges: true };
