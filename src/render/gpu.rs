@@ -325,19 +325,7 @@ impl Renderer {
             label: Some("edges.wgsl"),
             source: wgpu::ShaderSource::Wgsl(Cow::Borrowed(include_str!("edges.wgsl"))),
         });
-        let scene_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("edges scene"),
-            entries: &[wgpu::BindGroupLayoutEntry {
-                binding: 0,
-                visibility: wgpu::ShaderStages::FRAGMENT,
-                ty: wgpu::BindingType::Texture {
-                    sample_type: wgpu::TextureSampleType::Float { filterable: false },
-                    view_dimension: wgpu::TextureViewDimension::D2,
-                    multisampled: false,
-                },
-                count: None,
-            }],
-        });
+        let scene_layout = texture_input_layout(device, "edges scene");
         let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("edges"),
             bind_group_layouts: &[Some(view_layout), Some(&scene_layout)],
@@ -377,19 +365,7 @@ impl Renderer {
     fn downsample_pipeline(device: &wgpu::Device, aa: Antialiasing) -> (wgpu::RenderPipeline, wgpu::BindGroupLayout) {
         let source = include_str!("downsample.wgsl").replace("{FACTOR}", &aa.supersample.to_string());
         let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some("downsample.wgsl"), source: wgpu::ShaderSource::Wgsl(Cow::Owned(source)) });
-        let bind_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("downsample"),
-            entries: &[wgpu::BindGroupLayoutEntry {
-                binding: 0,
-                visibility: wgpu::ShaderStages::FRAGMENT,
-                ty: wgpu::BindingType::Texture {
-                    sample_type: wgpu::TextureSampleType::Float { filterable: false },
-                    view_dimension: wgpu::TextureViewDimension::D2,
-                    multisampled: false,
-                },
-                count: None,
-            }],
-        });
+        let bind_layout = texture_input_layout(device, "downsample");
         let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("downsample"),
             bind_group_layouts: &[Some(&bind_layout)],
@@ -800,6 +776,25 @@ fn view_uniform(scene: &Scene, camera: &Camera, gain: f64) -> Result<ViewUniform
     })
 }
 
+
+
+/// A bind group layout with one unfilterable 2D float texture read by a fragment shader (the
+/// input of the edge and downsample passes).
+fn texture_input_layout(device: &wgpu::Device, label: &str) -> wgpu::BindGroupLayout {
+    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some(label),
+        entries: &[wgpu::BindGroupLayoutEntry {
+            binding: 0,
+            visibility: wgpu::ShaderStages::FRAGMENT,
+            ty: wgpu::BindingType::Texture {
+                sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                view_dimension: wgpu::TextureViewDimension::D2,
+                multisampled: false,
+            },
+            count: None,
+        }],
+    })
+}
 
 #[cfg(test)]
 mod tests {
