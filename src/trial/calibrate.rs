@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 
 use super::TrialError;
 use super::imaging::Imaging;
-use crate::calib::{NinePointFit, OutlierRule, PixelScale, PointPair, fit_nine_point};
+use crate::calib::{ActiveCalibration, ActiveStation, NinePointFit, OutlierRule, PixelScale, PointPair, active_vision_calibration, fit_nine_point};
 use crate::control::{self, ControlError};
 use crate::scenario::Scenario;
 use crate::vision::{OfflineParams, analyze};
@@ -29,6 +29,9 @@ pub const LASER_ALIGNMENT_SIGMA_MM: f64 = 0.03;
 /// Spacing of the nine target positions' grid around the image centre, mm (x, y): with their
 /// jitter the 20 mm targets cover most of the 176 × 132 mm field of view and stay inside it.
 const TARGET_SPAN_MM: [f64; 2] = [55.0, 40.0];
+/// Step of the active-vision calibration's moves, mm: nine stations per axis span ±40 mm, which
+/// keeps the 20 mm target inside the 176 × 132 mm view.
+const ACTIVE_STEP_MM: f64 = 10.0;
 
 /// A random pose of a frame on the offline stand.
 pub fn offline_pose(rng: &mut ChaCha8Rng) -> (f64, f64, f64) {
@@ -71,6 +74,33 @@ fn settle(world: &mut World) -> Result<(), TrialError> {
         }
     }
     Ok(())
+}
+
+/// Seed 000 eqs. 9–10: with a target at rest in the online camera's view, the gantry moves the
+/// camera by known steps along X and along Y (nine stations each, [`ACTIVE_STEP_MM`] apart, about
+/// the photo position); the pipeline measures the target's centre in each photo and fits d_x,
+/// d_y (and the axes' angles) by least squares against the encoder readings.
+pub fn active_calibration(scenario: &Scenario, imaging: &Imaging, rng: &mut ChaCha8Rng) -> Result<ActiveCalibration, TrialError> {
+    let spec = &scenario.spec;
+    let mut world = World::new(scenario, rng.clone())?;
+    let photo = spec.gantry.photo_position_mm;
+    let view = spec.cameras.online.position_mm;
+    let height = spec.layout.belt_height_mm + spec.pallet.size_mm[2] - spec.pallet.pocket_depth_mm;
+    let target = Isometry3::new(Vector3::new((photo[0] + view[0]) * 1e-3, (photo[1] + view[1]) * 1e-3, height * 1e-3), Vector3::z() * rng.random_range(-0.3..=0.3));
+    let mut stations = Vec::with_capacity(18);
+    for axis in 0..2 {
+        for k in -4..=4 {
+            let mut p = photo;
+            p[axis] += ACTIVE_STEP_MM * f64::from(k);
+            world.port().move_gantry(GantryTarget { x_m: p[0] * 1e-3, y_m: p[1] * 1e-3, z_m: 0.0, r_rad: 0.0 })?;
+            settle(&mut world)?;
+            let image = imaging.target_photo(scenario, target, &world.truth().tcp, rng)?;
+            let measured = analyze(&image, &OfflineParams::default()).map_err(|e| TrialError::Calibration { station: stations.len(), reason: e.to_string() })?;
+            let reading = world.port().observe().gantry.position;
+            stations.push(ActiveStation { robot_mm: [reading.x_m * 1e3, reading.y_m * 1e3], target_px: measured.outline.center_px });
+        }
+    }
+    Ok(active_vision_calibration(&stations).map_err(ControlError::from)?)
 }
 
 /// Table 9 / eq. 19: nine targets on a jittered 3 × 3 grid in the online camera's view at the
