@@ -34,45 +34,32 @@ fn a_pallet_flowing_in_is_clamped_at_rest_against_the_stopper_and_its_frame_plac
 /// The world's port with a camera that sees nothing.
 struct BlindCell<'w> {
     world: &'w mut World,
-    observation: Observation,
-}
-
-impl BlindCell<'_> {
-    fn refresh(&mut self) {
-        self.observation = self.world.port().observe();
-    }
 }
 
 impl CellIo for BlindCell<'_> {
     fn move_gantry(&mut self, target: GantryTarget) -> Result<(), WorldError> {
-        let r = self.world.port().move_gantry(target);
-        self.refresh();
-        r
+        self.world.port().move_gantry(target)
     }
     fn move_arm(&mut self, joints_rad: [f64; 6]) -> Result<(), WorldError> {
         self.world.port().move_arm(joints_rad)
     }
     fn set_vacuum(&mut self, on: bool) {
         self.world.port().set_vacuum(on);
-        self.refresh();
     }
     fn set_clamp(&mut self, station: Station, closed: bool) {
         self.world.port().set_clamp(station, closed);
-        self.refresh();
     }
     fn set_stopper(&mut self, station: Station, up: bool) {
         self.world.port().set_stopper(station, up);
-        self.refresh();
     }
     fn set_light(&mut self, on: bool) {
         self.world.port().set_light(on);
-        self.refresh();
     }
     fn trigger_camera(&mut self, camera: CameraId) {
         self.world.port().trigger_camera(camera);
     }
     fn observe(&self) -> Observation {
-        self.observation
+        self.world.observe()
     }
 }
 
@@ -88,15 +75,13 @@ fn a_frame_the_camera_cannot_see_ends_the_cycle_not_located_with_the_vacuum_off_
     let twin = twin();
     let mut world = World::for_trial(&twin.scenario, 3).unwrap();
     world.add_pallet(0.0, Some(0)).unwrap();
-    let observation = world.port().observe();
-    let mut cell = BlindCell { world: &mut world, observation };
+    let mut cell = BlindCell { world: &mut world };
     let mut cycle = LoadCycle::new(&twin.setup, 0).unwrap();
     let mut clamped_seen = false;
     while !cycle.is_done() {
         cycle.step(&mut cell).unwrap();
-        clamped_seen |= cell.observation.io.loading.clamped;
+        clamped_seen |= cell.observe().io.loading.clamped;
         cell.world.step();
-        cell.refresh();
         assert!(cell.world.time_s() < 10.0, "the cycle did not end");
     }
     let report = cycle.into_report();

@@ -164,9 +164,8 @@ impl Twin {
     /// sensor noise.
     pub fn run_cycle(&self, world: &mut World, index: u64, model: usize) -> Result<TrialRun, TrialError> {
         let started = Instant::now();
-        let observation = world.port().observe();
+        let started_s = world.time_s();
         let mut cell = TrialCell {
-            observation,
             frame_at_pick: None,
             world,
             twin: self,
@@ -182,7 +181,7 @@ impl Twin {
         let mut physics_s = 0.0;
         while !cycle.is_done() {
             cycle.step(&mut cell)?;
-            if cell.world.time_s() - observation.time_s > CYCLE_LIMIT_S {
+            if cell.world.time_s() - started_s > CYCLE_LIMIT_S {
                 return Err(TrialError::Stuck { what: format!("trial {index}: the cycle did not end within {CYCLE_LIMIT_S} s") });
             }
             let t = Instant::now();
@@ -243,60 +242,44 @@ pub struct TrialCell<'a> {
     rng: ChaCha8Rng,
     capture: Option<Capture>,
     render_s: f64,
-    /// The world's signals as of the last command or step (the port needs `&mut` to read them).
-    observation: Observation,
     /// The frame's true pose when the vacuum was first switched on.
     frame_at_pick: Option<PlanarPose>,
 }
 
 impl TrialCell<'_> {
-    /// Re-read the world's signals after a command or a step.
-    fn refresh(&mut self) {
-        self.observation = self.world.port().observe();
-    }
-
     /// Advance the world one step.
     fn step_world(&mut self) {
         self.world.step();
-        self.refresh();
     }
 }
 
 impl CellIo for TrialCell<'_> {
     fn move_gantry(&mut self, target: GantryTarget) -> Result<(), WorldError> {
-        let result = self.world.port().move_gantry(target);
-        self.refresh();
-        result
+        self.world.port().move_gantry(target)
     }
     fn move_arm(&mut self, joints_rad: [f64; 6]) -> Result<(), WorldError> {
-        let result = self.world.port().move_arm(joints_rad);
-        self.refresh();
-        result
+        self.world.port().move_arm(joints_rad)
     }
     fn set_vacuum(&mut self, on: bool) {
         if on && self.frame_at_pick.is_none() {
             self.frame_at_pick = self.world.truth().frames.first().map(|f| pose_mm(&f.pose));
         }
         self.world.port().set_vacuum(on);
-        self.refresh();
     }
     fn set_clamp(&mut self, station: Station, closed: bool) {
         self.world.port().set_clamp(station, closed);
-        self.refresh();
     }
     fn set_stopper(&mut self, station: Station, up: bool) {
         self.world.port().set_stopper(station, up);
-        self.refresh();
     }
     fn set_light(&mut self, on: bool) {
         self.world.port().set_light(on);
-        self.refresh();
     }
     fn trigger_camera(&mut self, camera: CameraId) {
         self.world.port().trigger_camera(camera);
     }
     fn observe(&self) -> Observation {
-        self.observation
+        self.world.observe()
     }
 }
 

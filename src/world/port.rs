@@ -136,7 +136,15 @@ impl CellIo for CellPort<'_> {
     }
 
     fn observe(&self) -> Observation {
-        let w = &*self.world;
+        self.world.observe()
+    }
+}
+
+impl World {
+    /// What the port's [`CellIo::observe`] reads: IO signals, encoder readings and the time —
+    /// no pose. Offered on `&World` so adapters around the port need not cache it.
+    pub fn observe(&self) -> Observation {
+        let w = self;
         Observation {
             time_s: w.time_s,
             io: IoSignals {
