@@ -1,23 +1,29 @@
 //! The sweep on the real closed loop: records with the trial's measurements and truth, renders,
-//! and the same bytes on one and two threads.
+//! the same bytes on one and two threads, and one render device for all scenario instances.
 
 use std::path::PathBuf;
 
+use celltwin::render::Antialiasing;
 use celltwin::sweep::{self, Axis, ClosedLoop, Plan, ScenarioSource, Shard, SweepOptions, files};
 
 #[test]
-fn a_closed_loop_sweep_gives_the_same_records_on_one_and_two_threads() {
+fn a_closed_loop_sweep_gives_the_same_records_on_one_and_two_threads_on_one_render_device() {
     let src = ScenarioSource::read(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/default.toml")).unwrap();
-    let axes: Vec<Axis> = vec!["trials=3".parse().unwrap()];
-    let plan = Plan::new(vec![src], axes, 1).unwrap();
+    let axes: Vec<Axis> = vec!["trials=2".parse().unwrap()];
+    let plan = Plan::new(vec![src], axes, 2).unwrap();
     let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let runner = ClosedLoop::default();
     for (dir, jobs) in [(a.path(), 1), (b.path(), 2)] {
-        sweep::run(&plan, &ClosedLoop::default(), dir, &SweepOptions { jobs, shard: Shard::ALL, resume: false }, &mut |_| {}).unwrap();
+        sweep::run(&plan, &runner, dir, &SweepOptions { jobs, shard: Shard::ALL, resume: false }, &mut |_| {}).unwrap();
     }
+    assert_eq!(runner.renderers.len(), 1, "two seeds, two runs: one device");
+    let scenario = celltwin::scenario::Scenario::default_embedded().unwrap();
+    let renderer = runner.renderers.get(Antialiasing::from_settings(&scenario.spec.render)).unwrap();
+    assert_eq!(renderer.mesh_count(), 0, "every scenario instance released its meshes");
     let text = std::fs::read_to_string(a.path().join(files::TRIALS)).unwrap();
     assert_eq!(text, std::fs::read_to_string(b.path().join(files::TRIALS)).unwrap());
     let records = sweep::read_records(a.path()).unwrap();
-    assert_eq!(records.len(), 3);
+    assert_eq!(records.len(), 4);
     for r in &records {
         let o = &r.outcome;
         assert_eq!(o.success, o.failure.is_none(), "{r:?}");

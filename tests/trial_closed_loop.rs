@@ -1,8 +1,10 @@
 //! The closed loop with the real renderer and the real vision: a handful of trials of the default
 //! scenario place their frames within tolerance, the same seed gives the same records byte for
-//! byte, and a frame turned beyond the suction cups' range is classified as such and drawn.
+//! byte (on a renderer of its own and on a shared one), and a frame turned beyond the suction cups' range is classified as such and drawn.
 
 use celltwin::scenario::Scenario;
+use celltwin::render::RendererPool;
+use celltwin::trial::imaging::Imaging;
 use celltwin::trial::{OutcomeClass, PipelineOptions, Twin, overlay};
 
 fn records(twin: &Twin, trials: std::ops::Range<u64>) -> String {
@@ -10,7 +12,7 @@ fn records(twin: &Twin, trials: std::ops::Range<u64>) -> String {
 }
 
 #[test]
-fn a_handful_of_trials_place_their_frames_within_tolerance_and_replay_byte_for_byte() {
+fn a_handful_of_trials_place_their_frames_within_tolerance_and_replay_byte_for_byte_on_a_shared_renderer() {
     let s = Scenario::default_embedded().unwrap();
     let twin = Twin::new(&s, PipelineOptions::default()).unwrap();
     for i in 0..3 {
@@ -23,8 +25,13 @@ fn a_handful_of_trials_place_their_frames_within_tolerance_and_replay_byte_for_b
         assert!(r.pipeline.switches_at_pick == Some([true; 4]));
     }
     let first = records(&twin, 0..3);
-    let again = records(&Twin::new(&s, PipelineOptions::default()).unwrap(), 0..3);
-    assert!(first == again, "the same seed gave different trials.jsonl lines");
+    let pool = RendererPool::default();
+    let mut other = s.clone();
+    other.frames.reverse();
+    // Freed slots on the shared device, for the twin's meshes to reuse.
+    drop(Imaging::shared(&pool, &other).unwrap());
+    let again = records(&Twin::shared(&pool, &s, PipelineOptions::default()).unwrap(), 0..3);
+    assert!(first == again, "the same seed gave different trials.jsonl lines on a shared renderer");
 }
 
 #[test]

@@ -2,7 +2,7 @@
 //! frame; render targets and readback buffers cached per resolution.
 
 use std::borrow::Cow;
-use std::sync::{Mutex, RwLock, mpsc};
+use std::sync::{Arc, Mutex, RwLock, mpsc};
 
 use bytemuck::{Pod, Zeroable};
 use image::{GrayImage, ImageBuffer, Luma};
@@ -37,9 +37,13 @@ pub struct Frame {
     pub depth: Option<DepthImage>,
 }
 
-/// A mesh uploaded to the renderer; an index into its mesh table.
+/// A mesh uploaded to the renderer: a slot of its mesh table and the slot's generation, so that an
+/// id released with [`Renderer::release`] never names the mesh uploaded in its place.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub struct MeshId(usize);
+pub struct MeshId {
+    slot: u32,
+    generation: u32,
+}
 
 /// How edges are anti-aliased: analytically (the default: one sample per pixel, then each feature
 /// edge's exact area coverage; see edges.wgsl), or by MSAA samples per pixel and a supersampling
@@ -97,6 +101,50 @@ struct ViewUniform {
 struct InstanceRaw {
     camera_from_model: [[f32; 4]; 4],
     albedo: f32,
+}
+
+/// The uploaded meshes; the slots of released meshes are reused.
+#[derive(Default)]
+struct MeshTable {
+    slots: Vec<MeshSlot>,
+    free: Vec<u32>,
+}
+
+struct MeshSlot {
+    generation: u32,
+    mesh: Option<GpuMesh>,
+}
+
+impl MeshTable {
+    fn insert(&mut self, mesh: GpuMesh) -> MeshId {
+        match self.free.pop() {
+            Some(slot) => {
+                let s = &mut self.slots[slot as usize];
+                s.generation += 1;
+                s.mesh = Some(mesh);
+                MeshId { slot, generation: s.generation }
+            }
+            None => {
+                self.slots.push(MeshSlot { generation: 0, mesh: Some(mesh) });
+                MeshId { slot: (self.slots.len() - 1) as u32, generation: 0 }
+            }
+        }
+    }
+
+    fn get(&self, id: MeshId) -> Option<&GpuMesh> {
+        self.slots.get(id.slot as usize).filter(|s| s.generation == id.generation).and_then(|s| s.mesh.as_ref())
+    }
+
+    fn remove(&mut self, id: MeshId) {
+        if let Some(s) = self.slots.get_mut(id.slot as usize).filter(|s| s.generation == id.generation && s.mesh.is_some()) {
+            s.mesh = None;
+            self.free.push(id.slot);
+        }
+    }
+
+    fn live(&self) -> usize {
+        self.slots.len() - self.free.len()
+    }
 }
 
 struct GpuMesh {
@@ -170,7 +218,7 @@ pub struct Renderer {
     depth_pipeline: wgpu::RenderPipeline,
     downsample: Option<(wgpu::RenderPipeline, wgpu::BindGroupLayout)>,
     edge_pipeline: Option<(wgpu::RenderPipeline, wgpu::BindGroupLayout)>,
-    meshes: RwLock<Vec<GpuMesh>>,
+    meshes: RwLock<MeshTable>,
     frame: Mutex<FrameResources>,
 }
 
@@ -317,7 +365,7 @@ impl Renderer {
             draw_order: Vec::new(),
             targets: Vec::new(),
         };
-        Renderer { device, queue, adapter, antialiasing, shade_pipeline, depth_pipeline, downsample, edge_pipeline, meshes: RwLock::new(Vec::new()), frame: Mutex::new(frame) }
+        Renderer { device, queue, adapter, antialiasing, shade_pipeline, depth_pipeline, downsample, edge_pipeline, meshes: RwLock::new(MeshTable::default()), frame: Mutex::new(frame) }
     }
 
     fn edge_pipeline(device: &wgpu::Device, view_layout: &wgpu::BindGroupLayout) -> (wgpu::RenderPipeline, wgpu::BindGroupLayout) {
@@ -452,8 +500,18 @@ impl Renderer {
             false => None,
         };
         let mut meshes = self.meshes.write().map_err(|_| poisoned())?;
-        meshes.push(GpuMesh { vertices, indices, index_count: mesh.indices.len() as u32, edges });
-        Ok(MeshId(meshes.len() - 1))
+        Ok(meshes.insert(GpuMesh { vertices, indices, index_count: mesh.indices.len() as u32, edges }))
+    }
+
+    /// Free an uploaded mesh's buffers; scenes that still name it fail with
+    /// [`RenderError::UnknownMesh`]. Releasing an id twice does nothing.
+    pub fn release(&self, id: MeshId) {
+        self.meshes.write().unwrap_or_else(|e| e.into_inner()).remove(id);
+    }
+
+    /// How many meshes are uploaded and not released.
+    pub fn mesh_count(&self) -> usize {
+        self.meshes.read().unwrap_or_else(|e| e.into_inner()).live()
     }
 
     /// Render `scene` as `camera` sees it through `sensor`: the GPU draws the ideal pinhole image
@@ -481,7 +539,7 @@ impl Renderer {
         let res = &mut *guard;
         res.instance_data.clear();
         for (i, inst) in scene.instances.iter().enumerate() {
-            if inst.mesh.0 >= meshes.len() {
+            if meshes.get(inst.mesh).is_none() {
                 return Err(RenderError::UnknownMesh { instance: i });
             }
             let m = (camera_from_world * inst.pose_world_from_model).to_homogeneous();
@@ -548,7 +606,7 @@ impl Renderer {
             pass.set_bind_group(1, bind_group, &[]);
             let stride = size_of::<InstanceRaw>() as u64;
             for &i in &res.draw_order {
-                if let Some((edges, count)) = &meshes[scene.instances[i].mesh.0].edges {
+                if let Some((edges, count)) = meshes.get(scene.instances[i].mesh).and_then(|m| m.edges.as_ref()) {
                     pass.set_vertex_buffer(0, edges.slice(..));
                     pass.set_vertex_buffer(1, res.instance_buffer.slice(i as u64 * stride..(i as u64 + 1) * stride));
                     pass.draw(0..*count, 0..1);
@@ -592,7 +650,7 @@ impl Renderer {
         &self,
         encoder: &mut wgpu::CommandEncoder,
         res: &FrameResources,
-        meshes: &[GpuMesh],
+        meshes: &MeshTable,
         scene: &Scene,
         pipeline: &wgpu::RenderPipeline,
         color: &wgpu::TextureView,
@@ -619,7 +677,7 @@ impl Renderer {
         pass.set_bind_group(0, &res.view_bind_group, &[]);
         let stride = size_of::<InstanceRaw>() as u64;
         for &i in &res.draw_order {
-            let mesh = &meshes[scene.instances[i].mesh.0];
+            let Some(mesh) = meshes.get(scene.instances[i].mesh) else { continue };
             pass.set_vertex_buffer(0, mesh.vertices.slice(..));
             pass.set_vertex_buffer(1, res.instance_buffer.slice(i as u64 * stride..(i as u64 + 1) * stride));
             pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
@@ -728,6 +786,36 @@ impl Renderer {
         let color_view = color.create_view(&Default::default());
         let depth_view = self.texture("depth map z-buffer", width, height, 1, DEPTH_FORMAT, U::RENDER_ATTACHMENT).create_view(&Default::default());
         DepthTargets { color, color_view, depth_view, readback: self.readback_buffer(width, height, 4) }
+    }
+}
+
+/// The renderers of a process that renders many scenarios (a sweep): one device per anti-aliasing
+/// setting, opened on first use and shared by every scenario and thread after that.
+#[derive(Debug, Default)]
+pub struct RendererPool {
+    renderers: Mutex<Vec<Arc<Renderer>>>,
+}
+
+impl RendererPool {
+    /// The pool's renderer for `antialiasing`, opened now if it has none.
+    pub fn get(&self, antialiasing: Antialiasing) -> Result<Arc<Renderer>, RenderError> {
+        let mut renderers = self.renderers.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(r) = renderers.iter().find(|r| r.antialiasing == antialiasing) {
+            return Ok(Arc::clone(r));
+        }
+        let renderer = Arc::new(Renderer::new(antialiasing)?);
+        renderers.push(Arc::clone(&renderer));
+        Ok(renderer)
+    }
+
+    /// How many devices the pool has opened.
+    pub fn len(&self) -> usize {
+        self.renderers.lock().unwrap_or_else(|e| e.into_inner()).len()
+    }
+
+    /// Whether the pool has opened none.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
     }
 }
 

@@ -8,8 +8,9 @@
 //! Conventions: cell frame in metres, z up; camera frame OpenCV (x right, y down, z along the
 //! optical axis); pixel (0, 0) is the centre of the top-left pixel.
 //!
-//! Meshes are uploaded once ([`Renderer::upload`]); a scene is a plain list of instances,
-//! cheap to rebuild every frame.
+//! Meshes are uploaded once ([`Renderer::upload`]) and freed when done ([`Renderer::release`]);
+//! a scene is a plain list of instances, cheap to rebuild every frame. A process that renders many
+//! scenarios shares one device per anti-aliasing setting through a [`RendererPool`].
 
 mod camera;
 mod gpu;
@@ -20,7 +21,7 @@ mod views;
 use nalgebra::Isometry3;
 
 pub use camera::{Camera, Intrinsics};
-pub use gpu::{Antialiasing, BACKEND_ENV, DepthImage, Frame, MeshId, Renderer};
+pub use gpu::{Antialiasing, BACKEND_ENV, DepthImage, Frame, MeshId, Renderer, RendererPool};
 pub use mesh::{FEATURE_ANGLE_RAD, MESH_SAGITTA_M, Mesh, Vertex};
 pub use sensor::Sensor;
 pub use views::{CellMeshes, cell_views, offline_camera, online_camera};

@@ -40,6 +40,11 @@ impl CellMeshes {
             stand: renderer.upload(&Mesh::cuboid(STAND_SIZE_M)?)?,
         })
     }
+
+    /// Every mesh id, frames first.
+    pub fn ids(&self) -> impl Iterator<Item = MeshId> + '_ {
+        self.frames.iter().copied().chain([self.pallet, self.belt, self.stand])
+    }
 }
 
 fn pose(x: f64, y: f64, z: f64, yaw: f64) -> Isometry3<f64> {

@@ -1,5 +1,6 @@
-//! The closed loop as a sweep's trial runner: a [`Twin`] (renderer, calibrations, changeover plans)
-//! prepared per scenario instance, one [`Twin::run_trial`] per trial.
+//! The closed loop as a sweep's trial runner: a [`Twin`] (meshes, calibrations, changeover plans)
+//! prepared per scenario instance on the runner's shared render device, one [`Twin::run_trial`]
+//! per trial.
 //!
 //! A scenario instance whose setup fails in the pipeline (a calibration or changeover that the
 //! cell's own vision cannot do under the swept conditions) is a result, not a crash: each of its
@@ -9,6 +10,7 @@
 use std::io::Cursor;
 
 use super::{RunnerError, TrialOutcome, TrialRunner};
+use crate::render::RendererPool;
 use crate::scenario::Scenario;
 use crate::trial::{OutcomeClass, PipelineOptions, TrialError, Twin, overlay};
 
@@ -17,11 +19,14 @@ const REPLACED: [&str; 3] = ["trial", "outcome", "cycle_s"];
 
 /// Runs trials in the closed loop of `trial`; renders every failed trial's online frame (and trial
 /// 0 of each scenario instance, for comparison) with the detected outline, the planned nozzles and
-/// the true outline drawn over it.
-#[derive(Debug, Clone, Copy, Default)]
+/// the true outline drawn over it. Every scenario instance renders on the same device (one per
+/// anti-aliasing setting), opened by the first that needs it.
+#[derive(Debug, Default)]
 pub struct ClosedLoop {
     /// How the pipeline locates frames and compensates the TCP.
     pub options: PipelineOptions,
+    /// The render devices the scenario instances share.
+    pub renderers: RendererPool,
 }
 
 /// A scenario instance's setup: the twin, or why the pipeline could not set the cell up.
@@ -37,7 +42,7 @@ impl TrialRunner for ClosedLoop {
     type Prepared = Setup;
 
     fn prepare(&self, scenario: &Scenario) -> Result<Setup, RunnerError> {
-        match Twin::new(scenario, self.options) {
+        match Twin::shared(&self.renderers, scenario, self.options) {
             Ok(twin) => Ok(Setup::Ready(Box::new(twin))),
             Err(TrialError::Control(e)) => Ok(Setup::Failed(e.to_string())),
             Err(e) => Err(e.into()),

@@ -1,11 +1,13 @@
 //! The trial's cameras: render scenes built from the world's visual poses (or from a calibration
 //! target's pose) with the shared [`Renderer`], through the scenario's camera and sensor models.
 
+use std::sync::Arc;
+
 use nalgebra::{Isometry3, Point3, Vector3};
 use rand_chacha::ChaCha8Rng;
 
 use super::TrialError;
-use crate::render::{Camera, CellMeshes, Instance, Intrinsics, Mesh, MeshId, Renderer, RingLight, Scene, Sensor, offline_camera, online_camera};
+use crate::render::{Antialiasing, Camera, CellMeshes, Instance, Intrinsics, Mesh, MeshId, Renderer, RendererPool, RingLight, Scene, Sensor, offline_camera, online_camera};
 use crate::scenario::{FrameModel, Scenario};
 use crate::world::{VisualPose, VisualTag};
 
@@ -25,11 +27,12 @@ width_mm = 20.0
 corner_radius_mm = 2.0
 "#;
 
-/// The renderer and the uploaded meshes, built once and reused by every trial.
+/// A renderer and the scenario's meshes on it, reused by every trial; the meshes are released
+/// when the imaging is dropped (the renderer may serve other scenarios).
 #[derive(Debug)]
 pub struct Imaging {
-    /// The shared renderer.
-    pub renderer: Renderer,
+    /// The renderer (its own, or one shared through a [`RendererPool`]).
+    pub renderer: Arc<Renderer>,
     /// The scenario's meshes.
     pub meshes: CellMeshes,
     /// The nine-point calibration target's mesh.
@@ -37,12 +40,20 @@ pub struct Imaging {
 }
 
 impl Imaging {
-    /// Start the renderer and upload the scenario's meshes.
+    /// Start a renderer of its own and upload the scenario's meshes.
     pub fn new(scenario: &Scenario) -> Result<Imaging, TrialError> {
-        let renderer = Renderer::new(crate::render::Antialiasing::from_settings(&scenario.spec.render))?;
-        let meshes = CellMeshes::upload(&renderer, scenario)?;
+        Imaging::on(Arc::new(Renderer::new(Antialiasing::from_settings(&scenario.spec.render))?), scenario)
+    }
+
+    /// Upload the scenario's meshes to `pool`'s renderer for the scenario's anti-aliasing.
+    pub fn shared(pool: &RendererPool, scenario: &Scenario) -> Result<Imaging, TrialError> {
+        Imaging::on(pool.get(Antialiasing::from_settings(&scenario.spec.render))?, scenario)
+    }
+
+    fn on(renderer: Arc<Renderer>, scenario: &Scenario) -> Result<Imaging, TrialError> {
         let target_model = FrameModel::parse(std::path::Path::new("<nine-point target>"), TARGET_MODEL)?;
         let target = renderer.upload(&Mesh::frame(&target_model)?)?;
+        let meshes = CellMeshes::upload(&renderer, scenario).inspect_err(|_| renderer.release(target))?;
         Ok(Imaging { renderer, meshes, target })
     }
 
@@ -98,6 +109,12 @@ impl Imaging {
             light: RingLight::from_spec(&spec.light, &spec.cameras.online),
         };
         self.shoot(&scene, &tool_camera(scenario, scenario.frames[0].thickness_m, tcp), &spec.cameras.online, rng)
+    }
+}
+
+impl Drop for Imaging {
+    fn drop(&mut self) {
+        self.meshes.ids().chain([self.target]).for_each(|id| self.renderer.release(id));
     }
 }
 

@@ -1,7 +1,8 @@
 //! Trials: the closed loop run N times with seeded placement randomness, each scored against the
 //! ground truth.
 //!
-//! [`Twin::new`] builds what every trial shares — the renderer and meshes, the cell's
+//! [`Twin::new`] (or [`Twin::shared`], on a renderer shared with other twins) builds what every
+//! trial shares — the renderer and meshes, the cell's
 //! calibrations (performed in the twin by the paper's procedures) and the changeover plans made
 //! from offline photos — and [`Twin::run_trial`] runs one cycle: a fresh world whose random
 //! stream is derived from the scenario's seed and the trial index, a pallet flowing in, the
@@ -23,7 +24,7 @@ use serde::{Deserialize, Serialize};
 use crate::calib::{NinePointFit, PixelScale};
 use crate::control::{self, Camera, CellSetup, Compensation, ControlError, CycleFault, CycleReport, FramePlan, FramePlanSummary, LoadCycle, LocateMethod};
 use crate::grasp::SearchMode;
-use crate::render::{Camera as RenderCamera, RingLight};
+use crate::render::{Camera as RenderCamera, RendererPool, RingLight};
 use crate::scenario::Scenario;
 use crate::world::{CameraId, CellIo, GantryTarget, Observation, Station, World, WorldError};
 use calibrate::{NinePointRun, offline_pose};
@@ -107,10 +108,19 @@ pub struct PipelineOptions {
 }
 
 impl Twin {
-    /// Start the renderer, calibrate the cell, and make the changeover plan of every frame model
+    /// Start a renderer, calibrate the cell, and make the changeover plan of every frame model
     /// from an offline photo of it.
     pub fn new(scenario: &Scenario, options: PipelineOptions) -> Result<Twin, TrialError> {
-        let imaging = Imaging::new(scenario)?;
+        Twin::with_imaging(Imaging::new(scenario)?, scenario, options)
+    }
+
+    /// As [`Twin::new`], rendering with `pool`'s renderer (shared with other twins) instead of
+    /// one of its own.
+    pub fn shared(pool: &RendererPool, scenario: &Scenario, options: PipelineOptions) -> Result<Twin, TrialError> {
+        Twin::with_imaging(Imaging::shared(pool, scenario)?, scenario, options)
+    }
+
+    fn with_imaging(imaging: Imaging, scenario: &Scenario, options: PipelineOptions) -> Result<Twin, TrialError> {
         let mut rng = stream(scenario.spec.seed, SETUP_STREAM);
         let pixel = calibrate::pixel_calibration(scenario, &imaging, 0, &mut rng)?;
         let nine_point = calibrate::nine_point_calibration(scenario, &imaging, &mut rng)?;
