@@ -19,8 +19,8 @@ fn twin() -> &'static Twin {
 fn a_pallet_flowing_in_is_clamped_at_rest_against_the_stopper_and_its_frame_placed() {
     let twin = twin();
     let mut world = World::for_trial(&twin.scenario, 7).unwrap();
-    world.add_pallet(-0.2, Some(0)).unwrap();
-    let run = twin.run_cycle(&mut world, 7, 0).unwrap();
+    let (_, frame) = world.add_pallet(-0.2, Some(0)).unwrap();
+    let run = twin.run_cycle(&mut world, 7, 0, frame.unwrap(), 0).unwrap();
     let r = &run.record.pipeline;
     let (seen, clamped) = (r.pallet_in_s.unwrap(), r.clamped_s.unwrap());
     eprintln!("photo-eye at {seen:.3} s, clamp at {clamped:.3} s, outcome {:?}", run.record.outcome);
@@ -76,7 +76,7 @@ fn a_frame_the_camera_cannot_see_ends_the_cycle_not_located_with_the_vacuum_off_
     let mut world = World::for_trial(&twin.scenario, 3).unwrap();
     world.add_pallet(0.0, Some(0)).unwrap();
     let mut cell = BlindCell { world: &mut world };
-    let mut cycle = LoadCycle::new(&twin.setup, 0).unwrap();
+    let mut cycle = LoadCycle::new(&twin.setup, 0, 0).unwrap();
     let mut clamped_seen = false;
     while !cycle.is_done() {
         cycle.step(&mut cell).unwrap();

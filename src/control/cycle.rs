@@ -2,7 +2,12 @@
 //! → photo-eye → clamp → photo position → light on, capture, light off → locate → Mark1 → Mark2
 //! (eqs. 14–15) → TCP compensation (eqs. 16–17) → robot coordinates (eq. 20) → P1 at (θ + γ) →
 //! descend, vacuum, switches → lift → P2, turned to the place angle → P3 (eq. 18) → vacuum off →
-//! lift → release the pallet.
+//! lift → release the pallet (clamp open, stopper down).
+//!
+//! Loads follow one another: a cycle after the first begins by letting the last pallet leave and
+//! raising the stopper behind it, and takes its photo with the head where the last place left it,
+//! except every `adjust_every_loads` loads, when the head's angle is first brought back to its
+//! reference (seed 000 §4.5). The pick uses the quarter turn of the grasp angle nearest the head.
 //!
 //! [`LoadCycle::step`] is called once per world step; it reads the IO, issues commands and moves
 //! on when the signals it waits for arrive. Faults end the cycle with the vacuum off and the pallet
@@ -12,7 +17,7 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
-use super::guidance::{Compensation, frame_point, mark2, quarter_turn_residue, robot_angle_deg, tcp_paper, tcp_vector, wrap_deg};
+use super::guidance::{Compensation, frame_point, head_angles, mark2, quarter_turn_residue, robot_angle_deg, tcp_paper, tcp_vector, wrap_deg};
 use super::{CellHardware, ControlError, FramePlan};
 use crate::calib::PixelToRobot;
 use crate::scenario::ScenarioFile;
@@ -33,6 +38,9 @@ const SEAL_TIMEOUT_S: f64 = 0.3;
 const SETTLE_MARGIN_S: f64 = 0.5;
 /// Dwell after the vacuum is switched off before lifting, s.
 const RELEASE_DWELL_S: f64 = 0.05;
+/// How far a leaving pallet's tail must be past the stopper blade's line before the blade is
+/// raised behind it, mm (the blade is 5 mm thick).
+const BLADE_CLEARANCE_MM: f64 = 25.0;
 
 /// A gantry pose in the scenario's units (what the reports carry).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -105,6 +113,11 @@ pub struct CellConfig {
     /// How long after the photo-eye first sees an arriving pallet it has come to rest at the
     /// stopper, s: the eye looks across the station's centre, half a pallet before the stop.
     pub pallet_settle_s: f64,
+    /// How long after the photo-eye stops seeing a leaving pallet its tail has passed the
+    /// stopper's blade, s (half a pallet and a margin at the belt's speed).
+    pub pallet_clear_s: f64,
+    /// The head's angle is brought back to its reference every this many loads (1: every load).
+    pub adjust_every_loads: u32,
 }
 
 impl CellConfig {
@@ -114,7 +127,7 @@ impl CellConfig {
         CellConfig {
             photo_mm: g.photo_position_mm,
             place_mm: spec.layout.place_station_mm,
-            place_yaw_deg: 0.0,
+            place_yaw_deg: spec.layout.place_yaw_deg,
             pocket_floor_mm: spec.layout.belt_height_mm + spec.pallet.size_mm[2] - spec.pallet.pocket_depth_mm,
             fixture_mm: spec.layout.fixture_height_mm,
             z_zero_height_mm: g.z_zero_height_mm,
@@ -126,7 +139,16 @@ impl CellConfig {
             locate_method: LocateMethod::default(),
             locate: LocateParams::default(),
             pallet_settle_s: spec.pallet.size_mm[0] / 2.0 / spec.conveyor.speed_mm_s.max(1.0) + SETTLE_MARGIN_S,
+            pallet_clear_s: (spec.pallet.size_mm[0] / 2.0 + BLADE_CLEARANCE_MM) / spec.conveyor.speed_mm_s.max(1.0),
+            adjust_every_loads: spec.suction.adjust_every_loads,
         }
+    }
+
+    /// The head angle the first pick of an adjustment period aims near, degrees: the period's
+    /// expected swing (a place turn of `place_yaw_deg` per load) centred in R's travel.
+    fn period_start_deg(&self) -> f64 {
+        let [lo, hi] = self.travel[3];
+        (lo + hi) / 2.0 - f64::from(self.adjust_every_loads) * wrap_deg(self.place_yaw_deg) / 2.0
     }
 
     /// The first axis limit `pose` violates, as a message.
@@ -243,6 +265,8 @@ pub struct CycleReport {
     pub clamped_s: Option<f64>,
     /// Simulated time the pallet was released, s.
     pub released_s: Option<f64>,
+    /// The head's angle was brought back to its reference before this load's photo.
+    pub head_adjusted: bool,
     /// Wall-clock by stage.
     #[serde(skip)]
     pub wall: StageWall,
@@ -257,6 +281,10 @@ impl CycleReport {
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Phase {
+    /// Let the last load's pallet leave: wait for the photo-eye to clear.
+    Discharge,
+    /// The leaving pallet's tail is passing the stopper's line; raise the blade after this long.
+    ClearStopper(f64),
     AwaitPallet,
     Settle(f64),
     Clamp,
@@ -283,12 +311,16 @@ pub struct LoadCycle<'s> {
     since_s: f64,
     /// No signal has been read yet.
     first_look: bool,
+    /// The head's angle at the photo, degrees.
+    photo_r_deg: f64,
     report: CycleReport,
 }
 
 impl<'s> LoadCycle<'s> {
-    /// A cycle waiting for a pallet carrying a frame of model `model` (the changeover's choice).
-    pub fn new(setup: &'s CellSetup, model: usize) -> Result<LoadCycle<'s>, ControlError> {
+    /// The cycle of the cell's load number `load` (0 for the first since the cell started) for a
+    /// frame of model `model` (the changeover's choice). The first waits for a pallet; the others
+    /// first let the last one leave.
+    pub fn new(setup: &'s CellSetup, model: usize, load: u64) -> Result<LoadCycle<'s>, ControlError> {
         let plan = setup.plans.get(model).ok_or(ControlError::NoPlan { index: model, count: setup.plans.len() })?;
         let c = &setup.config;
         let top = |floor: f64| c.z_zero_height_mm - (floor + plan.thickness_mm);
@@ -297,10 +329,21 @@ impl<'s> LoadCycle<'s> {
             plan,
             pick_z_mm: top(c.pocket_floor_mm) + PICK_PRESS_MM,
             place_z_mm: top(c.fixture_mm + PLACE_GAP_MM),
-            phase: Phase::AwaitPallet,
+            phase: if load == 0 { Phase::AwaitPallet } else { Phase::Discharge },
             since_s: 0.0,
-            first_look: true,
-            report: CycleReport { model: plan.model.clone(), guidance: None, switches_at_pick: None, fault: None, pallet_in_s: None, clamped_s: None, released_s: None, wall: StageWall::default() },
+            first_look: load == 0,
+            photo_r_deg: 0.0,
+            report: CycleReport {
+                model: plan.model.clone(),
+                guidance: None,
+                switches_at_pick: None,
+                fault: None,
+                pallet_in_s: None,
+                clamped_s: None,
+                released_s: None,
+                head_adjusted: load % u64::from(c.adjust_every_loads.max(1)) == 0,
+                wall: StageWall::default(),
+            },
         })
     }
 
@@ -369,6 +412,11 @@ impl<'s> LoadCycle<'s> {
         let c = &setup.config;
         let in_position = obs.gantry.in_position;
         match self.phase {
+            Phase::Discharge if !obs.io.loading.pallet_present => self.enter(Phase::ClearStopper(c.pallet_clear_s), obs),
+            Phase::ClearStopper(wait) if obs.time_s - self.since_s >= wait => {
+                hw.set_stopper(Station::Loading, true);
+                self.enter(Phase::AwaitPallet, obs);
+            }
             Phase::AwaitPallet => {
                 if obs.io.loading.pallet_present {
                     self.report.pallet_in_s = Some(obs.time_s);
@@ -386,7 +434,9 @@ impl<'s> LoadCycle<'s> {
             Phase::Clamp => {
                 if obs.io.loading.clamped {
                     self.report.clamped_s = Some(obs.time_s);
-                    let photo = PoseMm { x_mm: c.photo_mm[0], y_mm: c.photo_mm[1], z_mm: 0.0, r_deg: 0.0 };
+                    // The encoder's R, unless the head is due its adjustment.
+                    self.photo_r_deg = if self.report.head_adjusted { 0.0 } else { obs.gantry.position.r_rad.to_degrees() };
+                    let photo = PoseMm { x_mm: c.photo_mm[0], y_mm: c.photo_mm[1], z_mm: 0.0, r_deg: self.photo_r_deg };
                     self.go(hw, &photo, "photo position")?;
                     self.enter(Phase::ToPhoto, obs);
                 } else if obs.time_s - self.since_s > CLAMP_TIMEOUT_S {
@@ -453,12 +503,13 @@ impl<'s> LoadCycle<'s> {
         Ok(())
     }
 
-    /// End the cycle: vacuum off, pallet released, fault recorded.
+    /// End the cycle: vacuum off, pallet released (clamp open, stopper down), fault recorded.
     fn finish(&mut self, hw: &mut dyn CellHardware, obs: &Observation, fault: Option<CycleFault>) {
         if fault.is_some() {
             hw.set_vacuum(false);
         }
         hw.set_clamp(Station::Loading, false);
+        hw.set_stopper(Station::Loading, false);
         self.report.fault = fault;
         self.report.released_s = Some(obs.time_s);
         self.phase = Phase::Done;
@@ -476,7 +527,9 @@ impl<'s> LoadCycle<'s> {
         };
         self.report.wall.vision_s += started.elapsed().as_secs_f64();
         let (mark1_px, theta_deg, score) = located.map_err(|e| Step::Fault(CycleFault::NotLocated { reason: e.to_string() }))?;
-        let guidance = guide(self.setup, self.plan, mark1_px, theta_deg, score, self.pick_z_mm, self.place_z_mm);
+        let c = &self.setup.config;
+        let head_from_deg = if self.report.head_adjusted { c.period_start_deg() } else { self.photo_r_deg };
+        let guidance = guide(self.setup, self.plan, Located { mark1_px, theta_deg, score }, head_from_deg, self.pick_z_mm, self.place_z_mm);
         self.report.guidance = Some(guidance);
         let range = self.setup.config.adjust_range_deg;
         if guidance.cup_angle_deg.abs() > range {
@@ -486,8 +539,19 @@ impl<'s> LoadCycle<'s> {
     }
 }
 
-/// The guidance for a frame located at `mark1_px` with angle `theta_deg` (eqs. 14–18).
-pub fn guide(setup: &CellSetup, plan: &FramePlan, mark1_px: PointPx, theta_deg: f64, score: Option<f64>, pick_z_mm: f64, place_z_mm: f64) -> Guidance {
+/// Where the online locate found the frame: Mark1 (p4, px), θ (degrees, image sense) and the
+/// template's score when a template was matched.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Located {
+    mark1_px: PointPx,
+    theta_deg: f64,
+    score: Option<f64>,
+}
+
+/// The guidance for a frame located at `located` (eqs. 14–18), with the head's R moving from
+/// near `head_from_deg` (see [`head_angles`]).
+fn guide(setup: &CellSetup, plan: &FramePlan, located: Located, head_from_deg: f64, pick_z_mm: f64, place_z_mm: f64) -> Guidance {
+    let Located { mark1_px, theta_deg, score } = located;
     let c = &setup.config;
     let map = &setup.map;
     let [d_x, d_y] = map.mm_per_px().map(f64::abs);
@@ -498,18 +562,24 @@ pub fn guide(setup: &CellSetup, plan: &FramePlan, mark1_px: PointPx, theta_deg: 
     let frame_yaw_deg = robot_angle_deg(map, theta_deg);
     // The nozzle square at θ + γ; any quarter turn of it grips the same.
     let cup_angle_deg = quarter_turn_residue(robot_angle_deg(map, theta_deg + plan.gamma_deg));
+    // Turn the held frame from its measured angle to the taught one.
+    let turn_deg = c.place_yaw_deg - frame_yaw_deg;
+    let (r1, r3) = match c.compensation {
+        Compensation::Vector => head_angles(cup_angle_deg, turn_deg, head_from_deg, c.travel[3]),
+        // Eqs. 16–17 hold for the head at θ + γ itself.
+        Compensation::Paper => None,
+    }
+    .unwrap_or((cup_angle_deg, cup_angle_deg + wrap_deg(turn_deg)));
     let (tcp1, tcp_px) = match c.compensation {
-        Compensation::Vector => (tcp_vector(grip_mm, cup_angle_deg, c.tcp_offset_mm), None),
+        Compensation::Vector => (tcp_vector(grip_mm, r1, c.tcp_offset_mm), None),
         Compensation::Paper => {
             let t = tcp_paper(m2, theta_deg, plan.gamma_deg, c.tcp_offset_mm, d_x, d_y);
             (map.apply(t[0], t[1]), Some(t))
         }
     };
-    // Turn the held frame from its measured angle to the taught one.
-    let r3 = wrap_deg(cup_angle_deg + c.place_yaw_deg - frame_yaw_deg);
     let grip_at_place = frame_point(c.place_mm, c.place_yaw_deg, plan.grip_local_mm);
     let tcp3 = tcp_vector(grip_at_place, r3, c.tcp_offset_mm);
-    let p1 = PoseMm { x_mm: tcp1[0], y_mm: tcp1[1], z_mm: pick_z_mm, r_deg: cup_angle_deg };
+    let p1 = PoseMm { x_mm: tcp1[0], y_mm: tcp1[1], z_mm: pick_z_mm, r_deg: r1 };
     let p3 = PoseMm { x_mm: tcp3[0], y_mm: tcp3[1], z_mm: place_z_mm, r_deg: r3 };
     Guidance { mark1_px, theta_deg, score, mark2_px: m2, tcp_px, grip_mm, frame_centre_mm, frame_yaw_deg, cup_angle_deg, p1, p2: p3.at_z(0.0), p3 }
 }

@@ -79,6 +79,25 @@ pub fn quarter_turn_residue(angle_deg: f64) -> f64 {
     if r <= -45.0 { r + 90.0 } else { r }
 }
 
+/// The head angles (R at the pick, R at the place) for a pick whose nozzle square must lie at
+/// `cup_angle_deg` modulo a quarter turn, turning the held frame by `turn_deg` (modulo a whole
+/// turn) on the way to the place: of the quarter turns of the pick angle and the two senses of the
+/// turn whose angles both lie within `travel_deg`, the one with the least R travel from
+/// `from_deg` to the place. `None` when none fits.
+pub fn head_angles(cup_angle_deg: f64, turn_deg: f64, from_deg: f64, travel_deg: [f64; 2]) -> Option<(f64, f64)> {
+    let turn = wrap_deg(turn_deg);
+    let within = |r: f64| (travel_deg[0]..=travel_deg[1]).contains(&r);
+    let turns = [turn, turn - 360.0 * turn.signum()];
+    (-4..=4)
+        .map(|k| cup_angle_deg + 90.0 * f64::from(k))
+        .flat_map(|r1| turns.map(|t| (r1, r1 + t)))
+        .filter(|&(r1, r3)| within(r1) && within(r3))
+        .min_by(|a, b| {
+            let cost = |(r1, r3): (f64, f64)| (r1 - from_deg).abs() + (r3 - r1).abs();
+            cost(*a).total_cmp(&cost(*b))
+        })
+}
+
 /// `angle_deg` wrapped into (−180°, 180°].
 pub fn wrap_deg(angle_deg: f64) -> f64 {
     let r = angle_deg - 360.0 * (angle_deg / 360.0).round();
@@ -151,6 +170,22 @@ mod tests {
         assert!((robot_angle_deg(&PAPER_M, 0.0) - 0.0004).abs() < 1e-3);
         assert!((robot_angle_deg(&PAPER_M, 10.0) + 10.0).abs() < 0.03);
         assert!((robot_angle_deg(&PAPER_M, 90.0) + 90.0).abs() < 0.03);
+    }
+
+    #[test]
+    fn head_angles_take_the_quarter_turn_nearest_the_head_that_keeps_the_place_in_travel() {
+        let travel = [-180.0, 180.0];
+        // From the reference, the short way: the residue itself, then the turn.
+        assert_eq!(head_angles(3.0, 90.0, 0.0, travel), Some((3.0, 93.0)));
+        assert_eq!(head_angles(3.0, -2.0, 0.0, travel), Some((3.0, 1.0)));
+        // Left at 93° by the last place: pick at 93° needs the place at 183°, out of travel, so
+        // the head picks at 3° (or −87° with the place turned the long way, costlier).
+        assert_eq!(head_angles(3.0, 90.0, 93.0, travel), Some((3.0, 93.0)));
+        // Left at 88°, a 0° turn: pick where it is, a quarter turn on.
+        assert_eq!(head_angles(-2.0, 0.5, 88.0, travel), Some((88.0, 88.5)));
+        // A turn of 200° is −160° the short way.
+        assert_eq!(head_angles(0.0, 200.0, 0.0, travel), Some((0.0, -160.0)));
+        assert_eq!(head_angles(0.0, 90.0, 0.0, [-10.0, 10.0]), None);
     }
 
     #[test]

@@ -112,8 +112,12 @@ impl Default for Placement {
 pub enum Mount {
     /// On a fixed bracket; `position_mm` is in the cell frame.
     Fixed,
-    /// On the robot's tool; `position_mm` is relative to the TCP.
+    /// On the robot's tool, turning with the gantry's R axis; `position_mm` is relative to the
+    /// TCP at R = 0.
     Tool,
+    /// On the gantry's Z carriage beside the R axis: it moves with X, Y and Z but does not turn
+    /// with R; `position_mm` is relative to the TCP.
+    Carriage,
 }
 
 /// A monochrome camera as specified on its data sheet, plus the imperfections the twin adds.
@@ -275,11 +279,21 @@ pub struct Layout {
     pub belt_height_mm: f64,
     /// Height of the place fixture's surface.
     pub fixture_height_mm: f64,
+    /// The place fixture's angle about z, degrees counter-clockwise from the conveyor's pallets
+    /// (seed 000 eq. 18 turns the frame by 90° between P1 and P3).
+    pub place_yaw_deg: f64,
 }
 
 impl Default for Layout {
     fn default() -> Self {
-        Layout { loading_station_mm: [600.0, 0.0], place_station_mm: [600.0, 500.0], unloading_station_mm: [1000.0, 0.0], belt_height_mm: 0.0, fixture_height_mm: 0.0 }
+        Layout {
+            loading_station_mm: [600.0, 0.0],
+            place_station_mm: [600.0, 500.0],
+            unloading_station_mm: [1000.0, 0.0],
+            belt_height_mm: 0.0,
+            fixture_height_mm: 0.0,
+            place_yaw_deg: 0.0,
+        }
     }
 }
 
@@ -387,11 +401,17 @@ pub struct Suction {
     /// Rotation range of the suction cups relative to the R axis, ± degrees (seed 000's failure:
     /// a workpiece rotated beyond it cannot be gripped square).
     pub adjust_range_deg: f64,
+    /// The suction head's angle is brought back to its reference (R = 0) before the photo of
+    /// every this many loads (seed 000 §4.5: every two); in between, the head stays where the
+    /// last place left it and picks at the quarter turn of the grasp angle nearest to it. 1 returns
+    /// it for every load; more than 1 needs an online camera that does not turn with R
+    /// (`cameras.online.mount = "carriage"`).
+    pub adjust_every_loads: u32,
 }
 
 impl Default for Suction {
     fn default() -> Self {
-        Suction { pitch_mm: 36.0, nozzle_radius_mm: 4.0, tcp_offset_mm: 0.0, vacuum_kpa: 60.0, safety_factor: 2.0, adjust_range_deg: 15.0 }
+        Suction { pitch_mm: 36.0, nozzle_radius_mm: 4.0, tcp_offset_mm: 0.0, vacuum_kpa: 60.0, safety_factor: 2.0, adjust_range_deg: 15.0, adjust_every_loads: 1 }
     }
 }
 
@@ -594,6 +614,7 @@ fn validate(src: &SourceText, s: &ScenarioFile) -> Result<(), InputError> {
             return Err(src.invalid(field, "a coordinate is not finite", "finite numbers"));
         }
     }
+    check_range(src, "layout.place_yaw_deg", s.layout.place_yaw_deg, -180.0, 180.0)?;
     let u = &s.suction;
     check_positive(src, "suction.pitch_mm", u.pitch_mm)?;
     check_positive(src, "suction.nozzle_radius_mm", u.nozzle_radius_mm)?;
@@ -604,6 +625,16 @@ fn validate(src: &SourceText, s: &ScenarioFile) -> Result<(), InputError> {
     check_range(src, "suction.vacuum_kpa", u.vacuum_kpa, 0.0, 101.325)?;
     check_range(src, "suction.safety_factor", u.safety_factor, 1.0, 100.0)?;
     check_range(src, "suction.adjust_range_deg", u.adjust_range_deg, 0.0, 180.0)?;
+    if !(1..=8).contains(&u.adjust_every_loads) {
+        return Err(src.invalid("suction.adjust_every_loads", format!("{} loads", u.adjust_every_loads), "an integer from 1 to 8"));
+    }
+    if u.adjust_every_loads > 1 && s.cameras.online.mount == Mount::Tool {
+        return Err(src.invalid(
+            "suction.adjust_every_loads",
+            "the online camera turns with R (cameras.online.mount = \"tool\"), so the head must return to R = 0 for every photo",
+            "1, or an online camera on the Z carriage (mount = \"carriage\")",
+        ));
+    }
     let a = &s.acceptance;
     check_range(src, "acceptance.min_success_rate", a.min_success_rate, 0.0, 1.0)?;
     check_positive(src, "acceptance.place_tolerance_mm", a.place_tolerance_mm)?;

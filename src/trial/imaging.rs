@@ -8,7 +8,7 @@ use rand_chacha::ChaCha8Rng;
 
 use super::TrialError;
 use crate::render::{Antialiasing, Camera, CellMeshes, Instance, Intrinsics, Mesh, MeshId, Renderer, RendererPool, RingLight, Scene, Sensor, offline_camera, online_camera};
-use crate::scenario::{FrameModel, Scenario};
+use crate::scenario::{FrameModel, Mount, Scenario};
 use crate::world::{VisualPose, VisualTag};
 
 /// Thickness of [`CellMeshes::belt`]'s box below the belt surface, m (as `render::views` builds it).
@@ -118,16 +118,17 @@ impl Drop for Imaging {
     }
 }
 
-/// The online camera as mounted on the TCP, with the TCP truly at `tcp` (its height set for a
-/// frame `thickness_m` thick in a pallet's pocket, as `render::online_camera` has it).
+/// The online camera as mounted on the head, with the TCP truly at `tcp` (its height set for a
+/// frame `thickness_m` thick in a pallet's pocket, as `render::online_camera` has it): on the
+/// tool it turns with R, on the Z carriage it does not.
 pub fn tool_camera(scenario: &Scenario, thickness_m: f64, tcp: &Isometry3<f64>) -> Camera {
     let spec = &scenario.spec;
     let c = &spec.cameras.online;
     let nominal = online_camera(spec, thickness_m);
-    let yaw = tcp.rotation.euler_angles().2;
-    let offset = tcp.rotation * Vector3::new(c.position_mm[0] * 1e-3, c.position_mm[1] * 1e-3, 0.0);
+    let turn = if c.mount == Mount::Carriage { nalgebra::UnitQuaternion::identity() } else { tcp.rotation };
+    let offset = turn * Vector3::new(c.position_mm[0] * 1e-3, c.position_mm[1] * 1e-3, 0.0);
     let centre = Vector3::new(tcp.translation.x + offset.x, tcp.translation.y + offset.y, nominal.pose_world_from_camera.translation.z);
-    Camera::looking_down(Intrinsics::from_spec(c), centre, c.yaw_deg.to_radians() + yaw)
+    Camera::looking_down(Intrinsics::from_spec(c), centre, c.yaw_deg.to_radians() + turn.euler_angles().2)
 }
 
 /// Project a frame model's outline (at `pose`) into `camera`'s image, px.

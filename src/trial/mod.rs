@@ -26,12 +26,15 @@ use crate::control::{self, Camera, CellSetup, Compensation, ControlError, CycleF
 use crate::grasp::SearchMode;
 use crate::render::{Camera as RenderCamera, RendererPool, RingLight};
 use crate::scenario::Scenario;
-use crate::world::{CameraId, CellIo, GantryTarget, Observation, Station, World, WorldError};
+use crate::world::{CameraId, CellIo, FrameId, GantryTarget, Observation, PalletId, Station, World, WorldError};
 use calibrate::{NinePointRun, offline_pose};
 use imaging::{Imaging, tool_camera};
 
 /// A cycle that has not ended after this much simulated time is stuck, s.
 const CYCLE_LIMIT_S: f64 = 30.0;
+/// Gap between the last pallet (still at the loading station) and the next one put on the belt
+/// behind it, m: enough for the stopper to rise between them.
+const NEXT_PALLET_GAP_M: f64 = 0.15;
 /// Stream offsets that keep the twin's other random streams apart from the worlds' (a world's
 /// stream is its trial index).
 const SENSOR_STREAM: u64 = 1 << 40;
@@ -157,25 +160,54 @@ impl Twin {
         (index % self.scenario.frames.len() as u64) as usize
     }
 
-    /// Run trial `index`: one loading cycle in a fresh world (its pallet at the loading station
-    /// when the cell resets), scored against the truth.
+    /// Run trial `index`: one load, scored against the truth. The loads of one adjustment period
+    /// of the suction head (`suction.adjust_every_loads`, trials `k·N .. k·N + N`) run one after
+    /// another in one world whose random stream is the period's first trial index: the first
+    /// pallet at the loading station when the cell resets, each next one flowing in once the last
+    /// has been released, and the placed frame taken off the fixture by the next process. A
+    /// trial replays its period up to itself, so it stays a pure function of its index.
     pub fn run_trial(&self, index: u64) -> Result<TrialRun, TrialError> {
         let started = Instant::now();
-        let model = self.model_of(index);
-        let mut world = World::for_trial(&self.scenario, index)?;
-        world.add_pallet(0.0, Some(model))?;
-        let mut run = self.run_cycle(&mut world, index, model)?;
-        run.wall.total_s = started.elapsed().as_secs_f64();
-        Ok(run)
+        let period = u64::from(self.scenario.spec.suction.adjust_every_loads.max(1));
+        let first = index - index % period;
+        let mut world = World::for_trial(&self.scenario, first)?;
+        let pallet_length_m = self.scenario.spec.pallet.size_mm[0] * 1e-3;
+        let mut previous: Option<(PalletId, FrameId)> = None;
+        let mut load = first;
+        loop {
+            let model = self.model_of(load);
+            let (pallet, frame) = match previous {
+                None => world.add_pallet(0.0, Some(model))?,
+                Some((pallet, frame)) => {
+                    // The next process takes the placed frame, the pallet before the last has
+                    // left the cell, and the next one comes in behind the last, still at the
+                    // station.
+                    world.take_away_frame(frame)?;
+                    if let Some(older) = pallet.0.checked_sub(1) {
+                        world.take_away_pallet(PalletId(older))?;
+                    }
+                    world.add_pallet(-(pallet_length_m + NEXT_PALLET_GAP_M), Some(model))?
+                }
+            };
+            let frame = frame.ok_or_else(|| TrialError::Stuck { what: "a pallet came without its frame".into() })?;
+            let mut run = self.run_cycle(&mut world, load, model, frame, load - first)?;
+            if load == index {
+                run.wall.total_s = started.elapsed().as_secs_f64();
+                return Ok(run);
+            }
+            previous = Some((pallet, frame));
+            load += 1;
+        }
     }
 
-    /// Run one loading cycle for a frame of model `model` in `world` (whose pallets the caller
-    /// placed; the first frame in the world is the one scored) and score it. `index` seeds the
-    /// sensor noise.
-    pub fn run_cycle(&self, world: &mut World, index: u64, model: usize) -> Result<TrialRun, TrialError> {
+    /// Run one loading cycle for the frame `frame` of model `model` in `world` (whose pallets
+    /// the caller placed), as the cell's load number `load` since it started, and score it.
+    /// `index` seeds the sensor noise.
+    pub fn run_cycle(&self, world: &mut World, index: u64, model: usize, frame: FrameId, load: u64) -> Result<TrialRun, TrialError> {
         let started = Instant::now();
         let started_s = world.time_s();
         let mut cell = TrialCell {
+            frame,
             frame_at_pick: None,
             world,
             twin: self,
@@ -184,10 +216,12 @@ impl Twin {
             capture: None,
             render_s: 0.0,
         };
-        // Reset and pending state: the head waits over the photo position.
-        let photo = self.setup.config.photo_mm;
-        cell.move_gantry(GantryTarget { x_m: photo[0] * 1e-3, y_m: photo[1] * 1e-3, z_m: 0.0, r_rad: 0.0 })?;
-        let mut cycle = LoadCycle::new(&self.setup, model)?;
+        if load == 0 {
+            // Reset and pending state: the head waits over the photo position.
+            let photo = self.setup.config.photo_mm;
+            cell.move_gantry(GantryTarget { x_m: photo[0] * 1e-3, y_m: photo[1] * 1e-3, z_m: 0.0, r_rad: 0.0 })?;
+        }
+        let mut cycle = LoadCycle::new(&self.setup, model, load)?;
         let mut physics_s = 0.0;
         while !cycle.is_done() {
             cycle.step(&mut cell)?;
@@ -201,7 +235,7 @@ impl Twin {
         let (capture, render_s, frame_at_pick) = (cell.capture.take(), cell.render_s, cell.frame_at_pick);
         let report = cycle.into_report();
         let truth = cell.world.truth();
-        let frame = truth.frames.first().ok_or_else(|| TrialError::Stuck { what: "the trial's frame is missing".into() })?;
+        let frame = truth.frames.iter().find(|f| f.id == frame).ok_or_else(|| TrialError::Stuck { what: "the trial's frame is missing".into() })?;
         let placed = frame.placed.map(|p| pose_mm(&p));
         let record = TrialRecord {
             trial: index,
@@ -247,6 +281,8 @@ pub struct Capture {
 /// The hardware a trial's controller drives: the world's port and its rendered cameras.
 pub struct TrialCell<'a> {
     world: &'a mut World,
+    /// The frame this load is for.
+    frame: FrameId,
     twin: &'a Twin,
     thickness_m: f64,
     rng: ChaCha8Rng,
@@ -261,6 +297,11 @@ impl TrialCell<'_> {
     fn step_world(&mut self) {
         self.world.step();
     }
+
+    /// The truth about this load's frame.
+    fn frame_truth(&self) -> Option<crate::world::FrameTruth> {
+        self.world.truth().frames.into_iter().find(|f| f.id == self.frame)
+    }
 }
 
 impl CellIo for TrialCell<'_> {
@@ -272,7 +313,7 @@ impl CellIo for TrialCell<'_> {
     }
     fn set_vacuum(&mut self, on: bool) {
         if on && self.frame_at_pick.is_none() {
-            self.frame_at_pick = self.world.truth().frames.first().map(|f| pose_mm(&f.pose));
+            self.frame_at_pick = self.frame_truth().map(|f| pose_mm(&f.pose));
         }
         self.world.port().set_vacuum(on);
     }
@@ -311,7 +352,7 @@ impl Camera for TrialCell<'_> {
         let view = tool_camera(scenario, self.thickness_m, &truth.tcp);
         let scene = self.twin.imaging.world_scene(scenario, &self.world.visual_poses(), light);
         let image = self.twin.imaging.shoot(&scene, &view, &spec.cameras.online, &mut self.rng).map_err(|e| ControlError::Capture { camera, reason: e.to_string() })?;
-        let frame_pose = truth.frames.first().map(|f| f.pose).unwrap_or_else(Isometry3::identity);
+        let frame_pose = truth.frames.iter().find(|f| f.id == self.frame).map(|f| f.pose).unwrap_or_else(Isometry3::identity);
         self.capture = Some(Capture { image: image.clone(), camera: view, frame_pose });
         self.render_s += started.elapsed().as_secs_f64();
         Ok(image)

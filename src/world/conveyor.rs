@@ -164,6 +164,9 @@ impl StationDevice {
         let ray = Ray::new(Vector::new(o.x as Real, o.y as Real, o.z as Real), Vector::new(d.x as Real, d.y as Real, d.z as Real));
         self.seen = pallets.iter().position(|p| {
             let co = &phys.colliders[p.collider];
+            if p.gone {
+                return false;
+            }
             co.shape().cast_ray(co.position(), &ray, self.beam_length_m as Real, true).is_some()
         });
         self.signals.pallet_present = self.seen.is_some();

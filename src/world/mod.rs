@@ -83,6 +83,26 @@ pub enum WorldError {
         /// What went wrong.
         reason: String,
     },
+    /// A frame or pallet id this world never gave out.
+    #[error("there is no {what} {index} in the world")]
+    NoSuchBody {
+        /// "frame" or "pallet".
+        what: &'static str,
+        /// The id.
+        index: usize,
+    },
+    /// A frame the suction head holds cannot be taken away.
+    #[error("frame {frame} is held by the suction head")]
+    Held {
+        /// The frame's id.
+        frame: usize,
+    },
+    /// A clamped pallet cannot be taken away.
+    #[error("pallet {pallet} is clamped at a station")]
+    Clamped {
+        /// The pallet's id.
+        pallet: usize,
+    },
     /// An arm command while the scenario has no UR5.
     #[error("the cell has no UR5 (ur5.enabled = false)")]
     NoArm,
@@ -227,6 +247,30 @@ impl World {
         let frame = part::FrameBody::spawn(&mut self.phys, model, frame_model, pose)?;
         self.frames.push(frame);
         Ok(FrameId(self.frames.len() - 1))
+    }
+
+    /// Take a frame out of the cell, as the next process does with a placed one: its body is
+    /// disabled and it leaves the truth and the scene. A frame the suction head holds stays.
+    pub fn take_away_frame(&mut self, id: FrameId) -> Result<(), WorldError> {
+        if self.suction.state().holding == Some(id) {
+            return Err(WorldError::Held { frame: id.0 });
+        }
+        let f = self.frames.get_mut(id.0).ok_or(WorldError::NoSuchBody { what: "frame", index: id.0 })?;
+        self.phys.bodies[f.body].set_enabled(false);
+        f.gone = true;
+        Ok(())
+    }
+
+    /// Take a pallet off the belt, as the line does downstream: its body is disabled and it
+    /// leaves the truth, the scene and the photo-eyes. A clamped pallet stays.
+    pub fn take_away_pallet(&mut self, id: PalletId) -> Result<(), WorldError> {
+        if self.stations.iter().any(|s| s.clamped_pallet() == Some(id.0)) {
+            return Err(WorldError::Clamped { pallet: id.0 });
+        }
+        let p = self.pallets.get_mut(id.0).ok_or(WorldError::NoSuchBody { what: "pallet", index: id.0 })?;
+        self.phys.bodies[p.body].set_enabled(false);
+        p.gone = true;
+        Ok(())
     }
 
     /// The pipeline's port to this world: commands and observations only.

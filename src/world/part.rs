@@ -30,6 +30,8 @@ pub(crate) struct PalletBody {
     pub(crate) collider: ColliderHandle,
     /// Height of the pocket floor above the pallet's bottom face, m.
     floor_m: f64,
+    /// Taken out of the cell ([`super::World::take_away_pallet`]): its body is disabled.
+    pub(crate) gone: bool,
 }
 
 impl PalletBody {
@@ -63,7 +65,7 @@ impl PalletBody {
         phys.bodies[body].activation_mut().normalized_linear_threshold = SLEEP_THRESHOLD;
         let co = ColliderBuilder::compound(parts).density(0.0).friction(0.8);
         let collider = phys.insert_collider(co, Some(body));
-        PalletBody { body, collider, floor_m: floor }
+        PalletBody { body, collider, floor_m: floor, gone: false }
     }
 
     /// The pocket floor's centre: the pallet's pose raised to the floor.
@@ -82,6 +84,8 @@ pub(crate) struct FrameBody {
     pub(crate) mass_kg: f64,
     /// Centre of mass in the frame-local frame, m.
     pub(crate) com_local: Vector3<f64>,
+    /// Taken out of the cell ([`super::World::take_away_frame`]): its body is disabled.
+    pub(crate) gone: bool,
 }
 
 impl FrameBody {
@@ -106,7 +110,7 @@ impl FrameBody {
         phys.bodies[body].activation_mut().normalized_linear_threshold = SLEEP_THRESHOLD;
         let co = ColliderBuilder::trimesh(mesh.vertices, mesh.triangles).map_err(|e| err(format!("the collider mesh is invalid: {e}")))?;
         let collider = phys.insert_collider(co.density(0.0).friction(FRAME_FRICTION), Some(body));
-        Ok(FrameBody { body, collider, model: index, mass_kg: mass, com_local: com })
+        Ok(FrameBody { body, collider, model: index, mass_kg: mass, com_local: com, gone: false })
     }
 }
 
@@ -259,10 +263,10 @@ pub(crate) fn build_fixture(phys: &mut PhysicsWorld, spec: &ScenarioFile, body: 
     phys.insert_collider(co, Some(body));
 }
 
-/// The fixture's frame: the centre of its top face, axes as the cell's.
+/// The fixture's frame: the centre of its top face, turned by `layout.place_yaw_deg` about z.
 pub(crate) fn fixture_pose(spec: &ScenarioFile) -> Isometry3<f64> {
     let l = &spec.layout;
-    Isometry3::translation(l.place_station_mm[0] * 1e-3, l.place_station_mm[1] * 1e-3, l.fixture_height_mm * 1e-3)
+    Isometry3::new(Vector3::new(l.place_station_mm[0] * 1e-3, l.place_station_mm[1] * 1e-3, l.fixture_height_mm * 1e-3), Vector3::z() * l.place_yaw_deg.to_radians())
 }
 
 #[cfg(test)]

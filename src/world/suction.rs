@@ -162,7 +162,7 @@ impl SuctionHead {
         }
         let head = carrier.motion.pose;
         let mut best: Option<(usize, [f64; NOZZLES], Vec<Vector2<f64>>)> = None;
-        for (i, f) in frames.iter().enumerate() {
+        for (i, f) in frames.iter().enumerate().filter(|(_, f)| !f.gone) {
             let co = &phys.colliders[f.collider];
             let c = co.compute_aabb().center();
             if (Vector3::new(c.x as f64, c.y as f64, c.z as f64) - head.translation.vector).norm() > REACH_M {

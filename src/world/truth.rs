@@ -44,9 +44,9 @@ pub struct PalletTruth {
 pub struct Truth {
     /// Simulated time, s.
     pub time_s: f64,
-    /// The frames.
+    /// The frames in the cell (those taken away are not listed).
     pub frames: Vec<FrameTruth>,
-    /// The pallets.
+    /// The pallets in the cell.
     pub pallets: Vec<PalletTruth>,
     /// The gantry TCP's true pose (tip plane, z up; the head's R rotation about z).
     pub tcp: Isometry3<f64>,
@@ -105,6 +105,7 @@ pub(super) fn collect(w: &World) -> Truth {
         .frames
         .iter()
         .enumerate()
+        .filter(|(_, f)| !f.gone)
         .map(|(i, f)| {
             let pose = to_iso(w.phys.bodies[f.body].position());
             let held = seal.holding == Some(FrameId(i));
@@ -119,6 +120,7 @@ pub(super) fn collect(w: &World) -> Truth {
         .pallets
         .iter()
         .enumerate()
+        .filter(|(_, p)| !p.gone)
         .map(|(i, p)| {
             let rb = &w.phys.bodies[p.body];
             PalletTruth { id: PalletId(i), pose: to_iso(rb.position()), speed_m_s: rb.linvel().length() as f64, clamped: clamped.contains(&i) }
@@ -146,10 +148,10 @@ pub(super) fn visual_poses(w: &World) -> Vec<VisualPose> {
             out.push(VisualPose { tag: VisualTag::Stopper(s), pose: dev.blade });
         }
     }
-    for (i, p) in w.pallets.iter().enumerate() {
+    for (i, p) in w.pallets.iter().enumerate().filter(|(_, p)| !p.gone) {
         out.push(VisualPose { tag: VisualTag::Pallet(PalletId(i)), pose: to_iso(w.phys.bodies[p.body].position()) });
     }
-    for (i, f) in w.frames.iter().enumerate() {
+    for (i, f) in w.frames.iter().enumerate().filter(|(_, f)| !f.gone) {
         out.push(VisualPose { tag: VisualTag::Frame { id: FrameId(i), model: f.model }, pose: to_iso(w.phys.bodies[f.body].position()) });
     }
     out.push(VisualPose { tag: VisualTag::GantryHead, pose: to_iso(w.phys.bodies[w.gantry.body].position()) });
