@@ -123,24 +123,26 @@ pub fn run_scenario(scenario: &Scenario, options: PipelineOptions, out: &Path, p
     let mut jsonl = BufWriter::new(File::create(&jsonl_path).with_context(|| format!("cannot create {}", jsonl_path.display()))?);
     let (mut records, mut walls) = (Vec::new(), Vec::new());
     let mut successes_drawn = 0;
-    for index in 0..u64::from(scenario.spec.trials) {
-        let run = twin.run_trial(index)?;
-        serde_json::to_writer(&mut jsonl, &run.record)?;
-        jsonl.write_all(b"\n")?;
-        jsonl.flush()?;
-        let success = run.record.outcome.class == OutcomeClass::Success;
-        if let Some(capture) = &run.capture
-            && (!success || successes_drawn < SUCCESS_RENDERS)
-        {
-            successes_drawn += usize::from(success);
-            let name = format!("trial-{index:05}-{}.png", run.record.outcome.class.name());
-            overlay::annotate(capture, &run.record, &twin.setup, scenario, twin.model_of(index)).save(renders.join(&name)).with_context(|| format!("cannot write {name}"))?;
+    for first in (0..u64::from(scenario.spec.trials)).step_by(scenario.spec.consecutive_loads.max(1) as usize) {
+        for run in twin.run_group(first)? {
+            let index = run.record.trial;
+            serde_json::to_writer(&mut jsonl, &run.record)?;
+            jsonl.write_all(b"\n")?;
+            jsonl.flush()?;
+            let success = run.record.outcome.class == OutcomeClass::Success;
+            if let Some(capture) = &run.capture
+                && (!success || successes_drawn < SUCCESS_RENDERS)
+            {
+                successes_drawn += usize::from(success);
+                let name = format!("trial-{index:05}-{}.png", run.record.outcome.class.name());
+                overlay::annotate(capture, &run.record, &twin.setup, scenario, twin.model_of(index)).save(renders.join(&name)).with_context(|| format!("cannot write {name}"))?;
+            }
+            if progress && !success {
+                eprintln!("trial {index} ({}): {} — {}", run.record.model, run.record.outcome.class.name(), run.record.outcome.cause);
+            }
+            records.push(run.record);
+            walls.push(run.wall);
         }
-        if progress && !success {
-            eprintln!("trial {index} ({}): {} — {}", run.record.model, run.record.outcome.class.name(), run.record.outcome.cause);
-        }
-        records.push(run.record);
-        walls.push(run.wall);
     }
     let summary = summarise(&scenario.spec.name, &records, &walls, started.elapsed().as_secs_f64(), setup_wall_s, &scenario.spec.acceptance);
     fs::write(out.join("summary.json"), serde_json::to_string_pretty(&summary)?).with_context(|| format!("cannot write {}", out.join("summary.json").display()))?;

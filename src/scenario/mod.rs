@@ -45,6 +45,11 @@ pub struct ScenarioFile {
     pub seed: u64,
     /// Number of trials.
     pub trials: u32,
+    /// Trials run in groups of this many consecutive loads, one world per group: the pallets
+    /// flow in one after another and the head carries its state from load to load. 1: every trial
+    /// in a fresh world.
+    #[serde(default = "one_load")]
+    pub consecutive_loads: u32,
     /// Frame models: names of files in `assets/frames/` (without `.toml`) or paths relative to the
     /// scenario file. Trials cycle through them.
     pub frames: Vec<String>,
@@ -160,6 +165,10 @@ pub struct CameraSpec {
 
 fn one() -> f64 {
     1.0
+}
+
+fn one_load() -> u32 {
+    1
 }
 
 impl CameraSpec {
@@ -558,6 +567,9 @@ fn validate(src: &SourceText, s: &ScenarioFile) -> Result<(), InputError> {
     }
     if s.frames.is_empty() {
         return Err(src.invalid("frames", "no frame model is named", "at least one frame model"));
+    }
+    if !(1..=64).contains(&s.consecutive_loads) {
+        return Err(src.invalid("consecutive_loads", format!("{} loads", s.consecutive_loads), "an integer from 1 to 64"));
     }
     if s.trials == 0 || s.trials > 10_000_000 {
         return Err(src.invalid("trials", format!("{} trials", s.trials), "between 1 and 10000000"));

@@ -6,13 +6,19 @@
 //! cell's own vision cannot do under the swept conditions) is a result, not a crash: each of its
 //! trials is recorded as failed with class `setup_failed` and the pipeline's message as cause.
 //! Other errors (world, renderer, models) stop the sweep.
+//!
+//! A scenario whose trials run in groups of consecutive loads in one world (`consecutive_loads`)
+//! has each group run once: the first of its trials to come runs the whole group, the others wait
+//! for it and take their outcomes.
 
+use std::collections::HashMap;
 use std::io::Cursor;
+use std::sync::{Arc, Mutex, OnceLock};
 
 use super::{RunnerError, TrialOutcome, TrialRunner};
 use crate::render::RendererPool;
 use crate::scenario::Scenario;
-use crate::trial::{OutcomeClass, PipelineOptions, TrialError, Twin, overlay};
+use crate::trial::{OutcomeClass, PipelineOptions, TrialError, TrialRun, Twin, overlay};
 
 /// Record fields that the sweep's own fields replace.
 const REPLACED: [&str; 3] = ["trial", "outcome", "cycle_s"];
@@ -33,9 +39,27 @@ pub struct ClosedLoop {
 #[derive(Debug)]
 pub enum Setup {
     /// Calibrated and planned.
-    Ready(Box<Twin>),
+    Ready {
+        /// The twin.
+        twin: Box<Twin>,
+        /// The outcomes of groups of consecutive loads run so far and not all taken.
+        groups: Groups,
+    },
     /// The pipeline failed during calibration or changeover.
     Failed(String),
+}
+
+/// Outcomes of groups of consecutive loads, by the group's first trial: each group is run once,
+/// by the first of its trials to come, and dropped when all its outcomes have been taken.
+#[derive(Debug, Default)]
+pub struct Groups {
+    groups: Mutex<HashMap<u64, Arc<Group>>>,
+}
+
+/// One group's outcomes, each taken once; or the error that stopped it.
+#[derive(Debug, Default)]
+struct Group {
+    outcomes: OnceLock<Result<Vec<Mutex<Option<TrialOutcome>>>, String>>,
 }
 
 impl TrialRunner for ClosedLoop {
@@ -43,54 +67,73 @@ impl TrialRunner for ClosedLoop {
 
     fn prepare(&self, scenario: &Scenario) -> Result<Setup, RunnerError> {
         match Twin::shared(&self.renderers, scenario, self.options) {
-            Ok(twin) => Ok(Setup::Ready(Box::new(twin))),
+            Ok(twin) => Ok(Setup::Ready { twin: Box::new(twin), groups: Groups::default() }),
             Err(TrialError::Control(e)) => Ok(Setup::Failed(e.to_string())),
             Err(e) => Err(e.into()),
         }
     }
 
     fn run(&self, setup: &Setup, trial: u64) -> Result<TrialOutcome, RunnerError> {
-        let twin = match setup {
-            Setup::Ready(twin) => twin,
+        let (twin, groups) = match setup {
+            Setup::Ready { twin, groups } => (twin, groups),
             Setup::Failed(cause) => return Ok(setup_failed(cause)),
         };
-        let run = twin.run_trial(trial)?;
-        let r = &run.record;
-        let success = r.outcome.class == OutcomeClass::Success;
-        let render_png = match &run.capture {
-            Some(capture) if !success || trial == 0 => {
-                let img = overlay::annotate(capture, r, &twin.setup, &twin.scenario, twin.model_of(trial));
-                let mut png = Vec::new();
-                img.write_to(&mut Cursor::new(&mut png), image::ImageFormat::Png)?;
-                Some(png)
-            }
-            _ => None,
-        };
-        let station = twin.scenario.spec.layout.loading_station_mm;
-        let at = r.truth.frame_at_capture;
-        let placed = r.truth.placed;
-        let mut extra = match serde_json::to_value(r)? {
-            serde_json::Value::Object(map) => map,
-            _ => serde_json::Map::new(),
-        };
-        for k in REPLACED {
-            extra.remove(k);
+        let group = twin.group_of(trial);
+        if group.end - group.start == 1 {
+            return outcome(twin, &twin.run_trial(trial)?);
         }
-        Ok(TrialOutcome {
-            success,
-            failure: (!success).then(|| r.outcome.class.name().to_string()),
-            cause: (!r.outcome.cause.is_empty()).then(|| r.outcome.cause.clone()),
-            place_error_mm_x: placed.map(|p| p.x_mm),
-            place_error_mm_y: placed.map(|p| p.y_mm),
-            place_error_deg: placed.map(|p| p.yaw_deg),
-            cycle_s: r.cycle_s,
-            placement_dx_mm: at.map(|p| p.x_mm - station[0]),
-            placement_dy_mm: at.map(|p| p.y_mm - station[1]),
-            placement_angle_deg: at.map(|p| p.yaw_deg),
-            extra,
-            render_png,
-        })
+        let entry = Arc::clone(groups.groups.lock().unwrap_or_else(|e| e.into_inner()).entry(group.start).or_default());
+        let outcomes = entry.outcomes.get_or_init(|| match twin.run_group(group.start) {
+            Ok(runs) => runs.iter().map(|run| outcome(twin, run).map(|o| Mutex::new(Some(o))).map_err(|e| e.to_string())).collect(),
+            Err(e) => Err(e.to_string()),
+        });
+        let outcomes = outcomes.as_ref().map_err(|e| RunnerError::from(e.clone()))?;
+        let taken = outcomes[(trial - group.start) as usize].lock().unwrap_or_else(|e| e.into_inner()).take();
+        if outcomes.iter().all(|o| o.lock().unwrap_or_else(|e| e.into_inner()).is_none()) {
+            groups.groups.lock().unwrap_or_else(|e| e.into_inner()).remove(&group.start);
+        }
+        taken.ok_or_else(|| format!("trial {trial} was taken twice from its group").into())
     }
+}
+
+/// A trial's outcome as the sweep records it.
+fn outcome(twin: &Twin, run: &TrialRun) -> Result<TrialOutcome, RunnerError> {
+    let trial = run.record.trial;
+    let r = &run.record;
+    let success = r.outcome.class == OutcomeClass::Success;
+    let render_png = match &run.capture {
+        Some(capture) if !success || trial == 0 => {
+            let img = overlay::annotate(capture, r, &twin.setup, &twin.scenario, twin.model_of(trial));
+            let mut png = Vec::new();
+            img.write_to(&mut Cursor::new(&mut png), image::ImageFormat::Png)?;
+            Some(png)
+        }
+        _ => None,
+    };
+    let station = twin.scenario.spec.layout.loading_station_mm;
+    let at = r.truth.frame_at_capture;
+    let placed = r.truth.placed;
+    let mut extra = match serde_json::to_value(r)? {
+        serde_json::Value::Object(map) => map,
+        _ => serde_json::Map::new(),
+    };
+    for k in REPLACED {
+        extra.remove(k);
+    }
+    Ok(TrialOutcome {
+        success,
+        failure: (!success).then(|| r.outcome.class.name().to_string()),
+        cause: (!r.outcome.cause.is_empty()).then(|| r.outcome.cause.clone()),
+        place_error_mm_x: placed.map(|p| p.x_mm),
+        place_error_mm_y: placed.map(|p| p.y_mm),
+        place_error_deg: placed.map(|p| p.yaw_deg),
+        cycle_s: r.cycle_s,
+        placement_dx_mm: at.map(|p| p.x_mm - station[0]),
+        placement_dy_mm: at.map(|p| p.y_mm - station[1]),
+        placement_angle_deg: at.map(|p| p.yaw_deg),
+        extra,
+        render_png,
+    })
 }
 
 /// The outcome of a trial whose scenario instance could not be set up.

@@ -34,7 +34,7 @@ use imaging::{Imaging, tool_camera};
 const CYCLE_LIMIT_S: f64 = 30.0;
 /// Gap between the last pallet (still at the loading station) and the next one put on the belt
 /// behind it, m: enough for the stopper to rise between them.
-const NEXT_PALLET_GAP_M: f64 = 0.15;
+const NEXT_PALLET_GAP_M: f64 = 0.05;
 /// Stream offsets that keep the twin's other random streams apart from the worlds' (a world's
 /// stream is its trial index).
 const SENSOR_STREAM: u64 = 1 << 40;
@@ -160,29 +160,46 @@ impl Twin {
         (index % self.scenario.frames.len() as u64) as usize
     }
 
-    /// Run trial `index`: one load, scored against the truth. The loads of one adjustment period
-    /// of the suction head (`suction.adjust_every_loads`, trials `k·N .. k·N + N`) run one after
-    /// another in one world whose random stream is the period's first trial index: the first
-    /// pallet at the loading station when the cell resets, each next one flowing in once the last
-    /// has been released, and the placed frame taken off the fixture by the next process. A
-    /// trial replays its period up to itself, so it stays a pure function of its index.
+    /// The trials that run in one world with trial `index` (`consecutive_loads` of them, the
+    /// last group cut at the scenario's `trials`).
+    pub fn group_of(&self, index: u64) -> std::ops::Range<u64> {
+        let size = u64::from(self.scenario.spec.consecutive_loads.max(1));
+        let first = index - index % size;
+        first..(first + size).min(u64::from(self.scenario.spec.trials)).max(index + 1)
+    }
+
+    /// Run the trials of the group that starts at trial `first` (see [`Twin::group_of`]), one
+    /// load after another in one world, each scored against the truth.
+    pub fn run_group(&self, first: u64) -> Result<Vec<TrialRun>, TrialError> {
+        let group = self.group_of(first);
+        self.run_loads(group.start, group.end - 1)
+    }
+
+    /// Run trial `index`: one load, scored against the truth. With `consecutive_loads` > 1 the
+    /// loads of its group before it run first in the same world, so that a trial stays a pure
+    /// function of its index ([`Twin::run_group`] runs a whole group at the cost of one).
     pub fn run_trial(&self, index: u64) -> Result<TrialRun, TrialError> {
+        let mut runs = self.run_loads(self.group_of(index).start, index)?;
+        Ok(runs.pop().expect("run_loads runs at least one load"))
+    }
+
+    /// Trials `first..=last` as consecutive loads in one world whose random stream is `first`'s:
+    /// the first pallet at the loading station when the cell resets, each next one put on the
+    /// belt behind the last (still at the station) when the last load's cycle has ended, and
+    /// each placed frame taken off the fixture by the next process before the next place.
+    fn run_loads(&self, first: u64, last: u64) -> Result<Vec<TrialRun>, TrialError> {
         let started = Instant::now();
-        let period = u64::from(self.scenario.spec.suction.adjust_every_loads.max(1));
-        let first = index - index % period;
         let mut world = World::for_trial(&self.scenario, first)?;
         let pallet_length_m = self.scenario.spec.pallet.size_mm[0] * 1e-3;
+        let mut runs: Vec<TrialRun> = Vec::new();
         let mut previous: Option<(PalletId, FrameId)> = None;
-        let mut load = first;
-        loop {
+        for load in first..=last {
             let model = self.model_of(load);
             let (pallet, frame) = match previous {
                 None => world.add_pallet(0.0, Some(model))?,
                 Some((pallet, frame)) => {
-                    // The next process takes the placed frame, the pallet before the last has
-                    // left the cell, and the next one comes in behind the last, still at the
-                    // station.
                     world.take_away_frame(frame)?;
+                    // The pallet before the last has left the cell.
                     if let Some(older) = pallet.0.checked_sub(1) {
                         world.take_away_pallet(PalletId(older))?;
                     }
@@ -191,13 +208,13 @@ impl Twin {
             };
             let frame = frame.ok_or_else(|| TrialError::Stuck { what: "a pallet came without its frame".into() })?;
             let mut run = self.run_cycle(&mut world, load, model, frame, load - first)?;
-            if load == index {
+            if runs.is_empty() {
                 run.wall.total_s = started.elapsed().as_secs_f64();
-                return Ok(run);
             }
+            runs.push(run);
             previous = Some((pallet, frame));
-            load += 1;
         }
+        Ok(runs)
     }
 
     /// Run one loading cycle for the frame `frame` of model `model` in `world` (whose pallets
