@@ -78,6 +78,9 @@ pub struct ScenarioFile {
     /// The UR5 arm (seed 001).
     #[serde(default)]
     pub ur5: Ur5,
+    /// How the cell's calibrations are performed in the twin.
+    #[serde(default)]
+    pub calibration: Calibration,
     /// What the trials must reach.
     #[serde(default)]
     pub acceptance: Acceptance,
@@ -413,6 +416,38 @@ impl Default for Ur5 {
     }
 }
 
+/// How the nine-point calibration of the online camera collects its pairs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NinePointProcedure {
+    /// Seed 000 §5.3.2 as printed: nine target placements in the view at the photo position, one
+    /// photo and one laser alignment each.
+    Paper,
+    /// One target laid in the view and aligned to by the laser `laser_alignments` times (readings
+    /// averaged); the gantry then carries the camera over a grid of `grid_stations` positions so
+    /// that the target's image crosses the whole view, one photo and one encoder reading each.
+    CameraGrid,
+}
+
+/// The calibrations performed in the twin.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Calibration {
+    /// How the nine-point pairs are collected.
+    pub nine_point: NinePointProcedure,
+    /// [`NinePointProcedure::CameraGrid`]: camera stations across the view (along u, along v).
+    pub grid_stations: [u32; 2],
+    /// [`NinePointProcedure::CameraGrid`]: laser alignments on the target, each from a fresh
+    /// approach; their encoder readings are averaged.
+    pub laser_alignments: u32,
+}
+
+impl Default for Calibration {
+    fn default() -> Self {
+        Calibration { nine_point: NinePointProcedure::CameraGrid, grid_stations: [21, 15], laser_alignments: 16 }
+    }
+}
+
 /// Thresholds a run must reach; the run exits 1 otherwise.
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
@@ -604,6 +639,15 @@ fn validate(src: &SourceText, s: &ScenarioFile) -> Result<(), InputError> {
     check_range(src, "suction.vacuum_kpa", u.vacuum_kpa, 0.0, 101.325)?;
     check_range(src, "suction.safety_factor", u.safety_factor, 1.0, 100.0)?;
     check_range(src, "suction.adjust_range_deg", u.adjust_range_deg, 0.0, 180.0)?;
+    let c = &s.calibration;
+    for (i, n) in c.grid_stations.iter().enumerate() {
+        if !(2..=100).contains(n) {
+            return Err(src.invalid(format!("calibration.grid_stations[{i}]"), format!("{n} stations"), "between 2 and 100"));
+        }
+    }
+    if !(1..=1000).contains(&c.laser_alignments) {
+        return Err(src.invalid("calibration.laser_alignments", format!("{} alignments", c.laser_alignments), "between 1 and 1000"));
+    }
     let a = &s.acceptance;
     check_range(src, "acceptance.min_success_rate", a.min_success_rate, 0.0, 1.0)?;
     check_positive(src, "acceptance.place_tolerance_mm", a.place_tolerance_mm)?;

@@ -16,7 +16,7 @@ use super::TrialError;
 use super::imaging::Imaging;
 use crate::calib::{ActiveCalibration, ActiveStation, NinePointFit, OutlierRule, PixelScale, PointPair, active_vision_calibration, fit_nine_point};
 use crate::control::{self, ControlError};
-use crate::scenario::Scenario;
+use crate::scenario::{NinePointProcedure, Scenario};
 use crate::vision::{OfflineParams, analyze};
 use crate::world::{CellIo, GantryTarget, World};
 
@@ -29,6 +29,12 @@ pub const LASER_ALIGNMENT_SIGMA_MM: f64 = 0.03;
 /// Spacing of the nine target positions' grid around the image centre, mm (x, y): with their
 /// jitter the 20 mm targets cover most of the 176 × 132 mm field of view and stay inside it.
 const TARGET_SPAN_MM: [f64; 2] = [55.0, 40.0];
+/// How far from the middle of the view the camera-grid procedure's target may be laid, ± mm.
+const TARGET_LAYING_MM: f64 = 5.0;
+/// Distance kept between the target's centre and the edge of the view in the camera-grid
+/// procedure, mm: the 20 mm target's half-extent at any yaw (13.3 mm with its 2 mm corners) plus
+/// 2 mm.
+const TARGET_VIEW_MARGIN_MM: f64 = 15.3;
 /// Step of the active-vision calibration's moves, mm: nine stations per axis span ±40 mm, which
 /// keeps the 20 mm target inside the 176 × 132 mm view.
 const ACTIVE_STEP_MM: f64 = 10.0;
@@ -52,7 +58,9 @@ pub fn pixel_calibration(scenario: &Scenario, imaging: &Imaging, model: usize, r
 pub struct NinePointStation {
     /// What the pipeline recorded: the target's pixel and the encoders with the laser on it.
     pub pair: PointPair,
-    /// Where the target truly was, mm.
+    /// Where the target truly was as the camera at the photo position sees it, mm: its true
+    /// position, less (camera-grid procedure) the camera's displacement from the photo position
+    /// as the encoders read it.
     pub true_target_mm: [f64; 2],
 }
 
@@ -103,17 +111,30 @@ pub fn active_calibration(scenario: &Scenario, imaging: &Imaging, rng: &mut ChaC
     Ok(active_vision_calibration(&stations).map_err(ControlError::from)?)
 }
 
+/// The nine-point calibration of the online camera by the scenario's procedure
+/// (`[calibration] nine_point`): [`NinePointProcedure::Paper`] runs [`paper_nine_point`],
+/// [`NinePointProcedure::CameraGrid`] runs [`camera_grid_nine_point`].
+pub fn nine_point_calibration(scenario: &Scenario, imaging: &Imaging, rng: &mut ChaCha8Rng) -> Result<NinePointRun, TrialError> {
+    match scenario.spec.calibration.nine_point {
+        NinePointProcedure::Paper => paper_nine_point(scenario, imaging, rng),
+        NinePointProcedure::CameraGrid => camera_grid_nine_point(scenario, imaging, rng),
+    }
+}
+
 /// Table 9 / eq. 19: nine targets on a jittered 3 × 3 grid in the online camera's view at the
 /// photo position; the pipeline measures each target's centre in the photo; the technician jogs
 /// the laser onto it and the encoders are read.
-pub fn nine_point_calibration(scenario: &Scenario, imaging: &Imaging, rng: &mut ChaCha8Rng) -> Result<NinePointRun, TrialError> {
-    let spec = &scenario.spec;
+///
+/// Each pair carries the gantry's repeatability at the photo position (the camera rides on the
+/// gantry, so its ±0.1 mm shifts the target's image: σ ≈ 0.058 mm per axis) and the
+/// technician's alignment (σ [`LASER_ALIGNMENT_SIGMA_MM`]); nine such pairs fix the map to about
+/// 0.1 mm at the edges of the view.
+pub fn paper_nine_point(scenario: &Scenario, imaging: &Imaging, rng: &mut ChaCha8Rng) -> Result<NinePointRun, TrialError> {
     let mut world = World::new(scenario, rng.clone())?;
-    let photo = GantryTarget { x_m: spec.gantry.photo_position_mm[0] * 1e-3, y_m: spec.gantry.photo_position_mm[1] * 1e-3, z_m: 0.0, r_rad: 0.0 };
-    let view = spec.cameras.online.position_mm;
-    let centre = [spec.gantry.photo_position_mm[0] + view[0], spec.gantry.photo_position_mm[1] + view[1]];
-    let height = spec.layout.belt_height_mm + spec.pallet.size_mm[2] - spec.pallet.pocket_depth_mm;
-    let align = Normal::new(0.0, LASER_ALIGNMENT_SIGMA_MM).map_err(|e| TrialError::Stuck { what: e.to_string() })?;
+    let photo = photo_target(scenario);
+    let centre = view_centre_mm(scenario);
+    let height = target_height_mm(scenario);
+    let align = alignment_noise()?;
     let mut stations = Vec::with_capacity(9);
     for i in 0..9 {
         let cell = [(i % 3) as f64 - 1.0, (i / 3) as f64 - 1.0];
@@ -121,20 +142,126 @@ pub fn nine_point_calibration(scenario: &Scenario, imaging: &Imaging, rng: &mut 
         let target = Isometry3::new(Vector3::new(target_mm[0] * 1e-3, target_mm[1] * 1e-3, height * 1e-3), Vector3::z() * rng.random_range(-0.3..=0.3));
         world.port().move_gantry(photo)?;
         settle(&mut world)?;
-        let image = imaging.target_photo(scenario, target, &world.truth().tcp, rng)?;
-        let measured = analyze(&image, &OfflineParams::default()).map_err(|e| TrialError::Calibration { station: i, reason: e.to_string() })?;
-        let jog = [0, 1].map(|k| target_mm[k] + align.sample(rng));
-        world.port().move_gantry(GantryTarget { x_m: jog[0] * 1e-3, y_m: jog[1] * 1e-3, z_m: 0.0, r_rad: 0.0 })?;
-        settle(&mut world)?;
-        let reading = world.port().observe().gantry.position;
-        let [u_px, v_px] = measured.outline.center_px;
-        stations.push(NinePointStation { pair: PointPair { u_px, v_px, x_mm: reading.x_m * 1e3, y_mm: reading.y_m * 1e3 }, true_target_mm: target_mm });
+        let [u_px, v_px] = target_pixel(scenario, imaging, &world, target, i, rng)?;
+        let reading = laser_on(&mut world, target_mm, &align, rng)?;
+        stations.push(NinePointStation { pair: PointPair { u_px, v_px, x_mm: reading[0], y_mm: reading[1] }, true_target_mm: target_mm });
     }
-    let pairs: Vec<PointPair> = stations.iter().map(|s| s.pair).collect();
-    let fit = fit_nine_point(&pairs, &OutlierRule::default()).map_err(ControlError::from)?;
-    Ok(NinePointRun { stations, fit })
+    fit_stations(stations, &OutlierRule::default())
 }
 
+/// The nine-point calibration as a careful engineer runs it on an eye-in-hand gantry camera
+/// (`[calibration] nine_point = "camera_grid"`).
+///
+/// The pairs of [`paper_nine_point`] are dominated by the gantry's repeatability at the photo
+/// position, which moves the camera and hence the target's image (σ ≈ 0.058 mm per axis at
+/// ±0.1 mm), and no choice of nine points averages that out. Here the technician lays one target
+/// near the middle of the view and aligns the laser on it `laser_alignments` times, each from the
+/// photo position, and the readings are averaged; then the gantry carries the camera over
+/// `grid_stations` positions chosen from that reading so that the target's image lands on a grid
+/// spanning the whole view (rows in a serpentine), one photo and one encoder reading per station.
+/// Seen from the photo position, the camera's displacement is the target's: each station gives
+/// the pair (target pixel, averaged laser reading + photo position − encoder reading). The
+/// repeatability still enters every pair, but hundreds of independent pairs spread to the edges
+/// of the view average it down, and the laser's error is one shared translation, averaged over
+/// the alignments. Outliers are rejected as in [`fit_nine_point`], up to a tenth of the pairs.
+pub fn camera_grid_nine_point(scenario: &Scenario, imaging: &Imaging, rng: &mut ChaCha8Rng) -> Result<NinePointRun, TrialError> {
+    let spec = &scenario.spec;
+    let cal = &spec.calibration;
+    let mut world = World::new(scenario, rng.clone())?;
+    let photo = photo_target(scenario);
+    let photo_mm = spec.gantry.photo_position_mm;
+    let centre = view_centre_mm(scenario);
+    let height = target_height_mm(scenario);
+    let align = alignment_noise()?;
+    // The twin lays the target somewhere near the middle of the view.
+    let true_mm = centre.map(|c| c + rng.random_range(-TARGET_LAYING_MM..=TARGET_LAYING_MM));
+    let target = Isometry3::new(Vector3::new(true_mm[0] * 1e-3, true_mm[1] * 1e-3, height * 1e-3), Vector3::z() * rng.random_range(-0.3..=0.3));
+    let mut sum = [0.0; 2];
+    for _ in 0..cal.laser_alignments {
+        world.port().move_gantry(photo)?;
+        settle(&mut world)?;
+        let r = laser_on(&mut world, true_mm, &align, rng)?;
+        sum = [sum[0] + r[0], sum[1] + r[1]];
+    }
+    let target_mm = sum.map(|v| v / f64::from(cal.laser_alignments));
+    // The grid of image positions, in the camera's axes (nominal view), turned into the cell frame.
+    let online = &spec.cameras.online;
+    let half = [0, 1].map(|k| f64::from(online.resolution_px[k]) * 0.5 * online.pixel_pitch_um * 1e-3 * online.working_distance_mm / online.focal_length_mm);
+    let span = half.map(|h| (h - TARGET_VIEW_MARGIN_MM).max(0.0));
+    let (sin, cos) = online.yaw_deg.to_radians().sin_cos();
+    let [nx, ny] = cal.grid_stations;
+    let along = |i: u32, n: u32| 2.0 * f64::from(i) / f64::from(n - 1) - 1.0;
+    let mut stations = Vec::with_capacity((nx * ny) as usize);
+    for j in 0..ny {
+        for i in 0..nx {
+            let i = if j % 2 == 0 { i } else { nx - 1 - i };
+            let (a, b) = (along(i, nx) * span[0], along(j, ny) * span[1]);
+            let shift = [a * cos - b * sin, a * sin + b * cos];
+            // The target's image lies `shift` from the view's centre when the camera is `shift`
+            // short of where it would see the target in the centre.
+            let at = [0, 1].map(|k| target_mm[k] - (centre[k] - photo_mm[k]) - shift[k]);
+            world.port().move_gantry(GantryTarget { x_m: at[0] * 1e-3, y_m: at[1] * 1e-3, z_m: 0.0, r_rad: 0.0 })?;
+            settle(&mut world)?;
+            let [u_px, v_px] = target_pixel(scenario, imaging, &world, target, stations.len(), rng)?;
+            let r = world.port().observe().gantry.position;
+            let moved = [r.x_m * 1e3 - photo_mm[0], r.y_m * 1e3 - photo_mm[1]];
+            stations.push(NinePointStation {
+                pair: PointPair { u_px, v_px, x_mm: target_mm[0] - moved[0], y_mm: target_mm[1] - moved[1] },
+                true_target_mm: [true_mm[0] - moved[0], true_mm[1] - moved[1]],
+            });
+        }
+    }
+    let rule = OutlierRule { max_dropped: stations.len() / 10, ..OutlierRule::default() };
+    fit_stations(stations, &rule)
+}
+
+/// The gantry at the photo position.
+fn photo_target(scenario: &Scenario) -> GantryTarget {
+    let p = scenario.spec.gantry.photo_position_mm;
+    GantryTarget { x_m: p[0] * 1e-3, y_m: p[1] * 1e-3, z_m: 0.0, r_rad: 0.0 }
+}
+
+/// The centre of the online camera's view at the photo position (nominal mount), mm.
+fn view_centre_mm(scenario: &Scenario) -> [f64; 2] {
+    let (p, view) = (scenario.spec.gantry.photo_position_mm, scenario.spec.cameras.online.position_mm);
+    [p[0] + view[0], p[1] + view[1]]
+}
+
+/// Height of the pallet pocket's floor, where a calibration target lies, mm.
+fn target_height_mm(scenario: &Scenario) -> f64 {
+    let spec = &scenario.spec;
+    spec.layout.belt_height_mm + spec.pallet.size_mm[2] - spec.pallet.pocket_depth_mm
+}
+
+/// The technician's laser alignment error per axis.
+fn alignment_noise() -> Result<Normal<f64>, TrialError> {
+    Normal::new(0.0, LASER_ALIGNMENT_SIGMA_MM).map_err(|e| TrialError::Stuck { what: e.to_string() })
+}
+
+/// The online camera's photo of the target from where the gantry truly is, measured by the
+/// pipeline: the target's centre, px.
+fn target_pixel(scenario: &Scenario, imaging: &Imaging, world: &World, target: Isometry3<f64>, station: usize, rng: &mut ChaCha8Rng) -> Result<[f64; 2], TrialError> {
+    let image = imaging.target_photo(scenario, target, &world.truth().tcp, rng)?;
+    let measured = analyze(&image, &OfflineParams::default()).map_err(|e| TrialError::Calibration { station, reason: e.to_string() })?;
+    Ok(measured.outline.center_px)
+}
+
+/// The technician jogs the nozzle's laser onto the target at `target_mm` (with their alignment
+/// error); the encoders are read, mm.
+fn laser_on(world: &mut World, target_mm: [f64; 2], align: &Normal<f64>, rng: &mut ChaCha8Rng) -> Result<[f64; 2], TrialError> {
+    let jog = [0, 1].map(|k| target_mm[k] + align.sample(rng));
+    world.port().move_gantry(GantryTarget { x_m: jog[0] * 1e-3, y_m: jog[1] * 1e-3, z_m: 0.0, r_rad: 0.0 })?;
+    settle(world)?;
+    let reading = world.port().observe().gantry.position;
+    Ok([reading.x_m * 1e3, reading.y_m * 1e3])
+}
+
+/// Fit eq. 11 to the stations' pairs under `rule`.
+fn fit_stations(stations: Vec<NinePointStation>, rule: &OutlierRule) -> Result<NinePointRun, TrialError> {
+    let pairs: Vec<PointPair> = stations.iter().map(|s| s.pair).collect();
+    let fit = fit_nine_point(&pairs, rule).map_err(ControlError::from)?;
+    Ok(NinePointRun { stations, fit })
+}
 /// One row of the stability experiment (Table 7): a plan made from one offline photo.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StabilityRow {
