@@ -181,3 +181,15 @@ fn scenario_field_left_to_its_default_but_invalid_points_at_its_section() {
     write(dir.path(), "scenario.toml", &text);
     assert_rejected(&check(dir.path(), "scenario.toml"), "scenario.toml", line_of(&text, "[suction]"), &["suction.nozzle_radius_mm", "overlap"]);
 }
+
+#[test]
+fn scenario_calibration_out_of_range_or_unknown_procedure() {
+    let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), "frame.toml", FRAME);
+    let text = format!("{SCENARIO}[calibration]\ngrid_stations = [1, 15]\n");
+    write(dir.path(), "scenario.toml", &text);
+    assert_rejected(&check(dir.path(), "scenario.toml"), "scenario.toml", line_of(&text, "grid_stations"), &["calibration.grid_stations[0]", "between 2 and 100"]);
+    let text = format!("{SCENARIO}[calibration]\nnine_point = \"ten_point\"\n");
+    write(dir.path(), "scenario.toml", &text);
+    assert_rejected(&check(dir.path(), "scenario.toml"), "scenario.toml", line_of(&text, "ten_point"), &["ten_point", "camera_grid"]);
+}
