@@ -236,6 +236,10 @@ impl World {
             }
         }
         self.pallets.push(pallet);
+        // The photo-eyes see a pallet put across their beams at once, not after the next step.
+        for s in &mut self.stations {
+            s.sense(&self.phys, &self.pallets);
+        }
         Ok((id, frame_id))
     }
 
