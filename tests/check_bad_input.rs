@@ -193,3 +193,18 @@ fn scenario_calibration_out_of_range_or_unknown_procedure() {
     write(dir.path(), "scenario.toml", &text);
     assert_rejected(&check(dir.path(), "scenario.toml"), "scenario.toml", line_of(&text, "ten_point"), &["ten_point", "camera_grid"]);
 }
+
+#[test]
+fn scenario_head_adjusted_less_often_than_every_load_with_a_camera_that_turns_with_r() {
+    let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), "frame.toml", FRAME);
+    let text = format!("{SCENARIO}[suction]\nadjust_every_loads = 2\n");
+    write(dir.path(), "scenario.toml", &text);
+    assert_rejected(&check(dir.path(), "scenario.toml"), "scenario.toml", line_of(&text, "adjust_every_loads"), &["suction.adjust_every_loads", "carriage"]);
+    let text = format!("{}[suction]\nadjust_every_loads = 2\n", SCENARIO.replace("mount = \"tool\"", "mount = \"carriage\""));
+    write(dir.path(), "scenario.toml", &text);
+    assert_eq!(check(dir.path(), "scenario.toml").code, Some(0), "on the Z carriage the camera does not turn with R");
+    let text = SCENARIO.replace("trials = 3", "trials = 3\nconsecutive_loads = 0");
+    write(dir.path(), "scenario.toml", &text);
+    assert_rejected(&check(dir.path(), "scenario.toml"), "scenario.toml", line_of(&text, "consecutive_loads"), &["consecutive_loads", "from 1 to 64"]);
+}

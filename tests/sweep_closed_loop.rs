@@ -1,5 +1,6 @@
 //! The sweep on the real closed loop: records with the trial's measurements and truth, renders,
-//! the same bytes on one and two threads, and one render device for all scenario instances.
+//! the same bytes on one and two threads (also when two trials run as consecutive loads in one
+//! world), and one render device for all scenario instances.
 
 use std::path::PathBuf;
 
@@ -9,7 +10,7 @@ use celltwin::sweep::{self, Axis, ClosedLoop, Plan, ScenarioSource, Shard, Sweep
 #[test]
 fn a_closed_loop_sweep_gives_the_same_records_on_one_and_two_threads_on_one_render_device() {
     let src = ScenarioSource::read(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/default.toml")).unwrap();
-    let axes: Vec<Axis> = vec!["trials=2".parse().unwrap()];
+    let axes: Vec<Axis> = vec!["trials=2".parse().unwrap(), "consecutive_loads=2".parse().unwrap()];
     let plan = Plan::new(vec![src], axes, 2).unwrap();
     let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     let runner = ClosedLoop::default();
@@ -29,6 +30,10 @@ fn a_closed_loop_sweep_gives_the_same_records_on_one_and_two_threads_on_one_rend
         assert_eq!(o.success, o.failure.is_none(), "{r:?}");
         assert!(o.placement_dx_mm.is_some() && o.cycle_s.is_some(), "{r:?}");
         assert!(o.extra.contains_key("truth") && o.extra.contains_key("pipeline"), "the trial's own record is kept");
+    }
+    for pair in records.chunks(2) {
+        let at = |k: usize, key: &str| pair[k].outcome.extra["pipeline"][key].as_f64().unwrap();
+        assert!(at(1, "pallet_in_s") > at(0, "released_s"), "trial 1 of seed {} ran after trial 0, in its world", pair[0].seed);
     }
     let first = &records[0];
     assert!(first.render.as_ref().is_some_and(|p| a.path().join(p).exists()), "trial 0 is rendered for comparison");

@@ -1,7 +1,8 @@
-//! The conveyor and its stations: belt speed, stopper, photo-eye, clamp.
+//! The conveyor and its stations: belt speed, stopper, photo-eye, clamp; pallets and frames
+//! leaving the cell.
 
 use celltwin::scenario::Scenario;
-use celltwin::world::{CellIo, Station, World};
+use celltwin::world::{CellIo, FrameId, Station, VisualTag, World};
 
 fn world(speed_mm_s: f64) -> World {
     let mut s = Scenario::default_embedded().unwrap();
@@ -71,4 +72,23 @@ fn a_released_pallet_flows_to_the_unloading_station_and_trips_its_photo_eye() {
     assert!((x - 1.0).abs() < 1e-3, "stopped at the unloading station (x = 1 m): {x}");
     w.port().set_clamp(Station::Unloading, true);
     assert!(w.port().observe().io.unloading.clamped && w.truth().pallets[0].clamped);
+}
+
+#[test]
+fn a_pallet_and_frame_taken_away_leave_the_photo_eye_the_truth_and_the_scene_unless_clamped() {
+    let mut w = world(0.0);
+    let (pallet, frame) = w.add_pallet(0.0, Some(0)).unwrap();
+    let frame = frame.unwrap();
+    assert!(w.observe().io.loading.pallet_present, "the eye sees a pallet put across it at once");
+    w.port().set_clamp(Station::Loading, true);
+    assert!(w.take_away_pallet(pallet).is_err(), "a clamped pallet stays");
+    w.port().set_clamp(Station::Loading, false);
+    w.take_away_frame(frame).unwrap();
+    w.take_away_pallet(pallet).unwrap();
+    w.step();
+    assert!(!w.observe().io.loading.pallet_present);
+    let t = w.truth();
+    assert!(t.frames.is_empty() && t.pallets.is_empty(), "{t:?}");
+    assert!(!w.visual_poses().iter().any(|v| matches!(v.tag, VisualTag::Pallet(_) | VisualTag::Frame { .. })));
+    assert!(w.take_away_frame(FrameId(5)).is_err());
 }
