@@ -30,7 +30,8 @@ use crate::world::{CameraId, CellIo, FrameId, GantryTarget, Observation, PalletI
 use calibrate::{NinePointRun, offline_pose};
 use imaging::{Imaging, tool_camera};
 
-/// A cycle that has not ended after this much simulated time is stuck, s.
+/// A cycle that has not ended after this much simulated time is stuck, s (plus, after the first
+/// load of a group, the time the belt takes to carry four pallet lengths: one pallet out, the next in).
 const CYCLE_LIMIT_S: f64 = 30.0;
 /// Gap between the last pallet (still at the loading station) and the next one put on the belt
 /// behind it, m: enough for the stopper to rise between them.
@@ -238,12 +239,14 @@ impl Twin {
             let photo = self.setup.config.photo_mm;
             cell.move_gantry(GantryTarget { x_m: photo[0] * 1e-3, y_m: photo[1] * 1e-3, z_m: 0.0, r_rad: 0.0 })?;
         }
+        let spec = &self.scenario.spec;
+        let limit_s = CYCLE_LIMIT_S + if load == 0 { 0.0 } else { 4.0 * spec.pallet.size_mm[0] / spec.conveyor.speed_mm_s.max(1.0) };
         let mut cycle = LoadCycle::new(&self.setup, model, load)?;
         let mut physics_s = 0.0;
         while !cycle.is_done() {
             cycle.step(&mut cell)?;
-            if cell.world.time_s() - started_s > CYCLE_LIMIT_S {
-                return Err(TrialError::Stuck { what: format!("trial {index}: the cycle did not end within {CYCLE_LIMIT_S} s") });
+            if cell.world.time_s() - started_s > limit_s {
+                return Err(TrialError::Stuck { what: format!("trial {index}: the cycle did not end within {limit_s:.1} s") });
             }
             let t = Instant::now();
             cell.step_world();
