@@ -569,7 +569,7 @@ fn guide(setup: &CellSetup, plan: &FramePlan, located: Located, head_from_deg: f
         // Eqs. 16–17 hold for the head at θ + γ itself.
         Compensation::Paper => None,
     }
-    .unwrap_or((cup_angle_deg, cup_angle_deg + wrap_deg(turn_deg)));
+    .unwrap_or((cup_angle_deg, wrap_deg(cup_angle_deg + turn_deg)));
     let (tcp1, tcp_px) = match c.compensation {
         Compensation::Vector => (tcp_vector(grip_mm, r1, c.tcp_offset_mm), None),
         Compensation::Paper => {
