@@ -94,9 +94,9 @@ fn offline_outline_and_hole_radii_of_rendered_frames_match_the_projected_truth()
     assert!(w.hole_radius <= 0.15, "hole radius error {} px", w.hole_radius);
 }
 
-/// Known gap: the worst hole (r ≈ 6 px, 35 mm off the axis, frame-b) is 0.102 px off.
+/// Off-axis holes show their inner wall inside the top rim on the side away from the axis (a
+/// 0.5–3.6 px crescent here); the centres must still be those of the top rims.
 #[test]
-#[ignore = "known gap: worst hole centre 0.102 px on renders (issue 4 asks 0.1)"]
 fn offline_hole_centres_of_rendered_frames_within_a_tenth_of_a_pixel() {
     let w = offline_errors();
     assert!(w.hole_centre <= 0.1, "hole centre error {} px", w.hole_centre);

@@ -1,6 +1,7 @@
 //! The offline measurement of a phone frame (seed 000 §4.1, Tables 4–5): blur → Otsu threshold →
 //! closing → contours with hierarchy → outer rectangle from sub-pixel straight-side fits → holes
-//! from sub-pixel borders (circle fit when circular, always polygon and area).
+//! from sub-pixel borders (always polygon and area; when circular, a circle fitted to the top rim
+//! by area-summed edge points, robust to the inner wall an off-axis hole shows).
 //!
 //! All positions are in image coordinates: pixel (0, 0) is the centre of the top-left pixel, u
 //! right, v down; lengths in px, areas in px².
@@ -72,9 +73,12 @@ pub struct Hole {
     pub center_px: PointPx,
     /// Radius, px: of the fitted circle when `circular`, else of the minimum enclosing circle.
     pub radius_px: f64,
-    /// Whether a circle fits the border within [`OfflineParams::circle_rms_max_px`].
+    /// Whether a circle fits the hole's edge within [`OfflineParams::circle_rms_max_px`]: first
+    /// the sub-pixel border within twice that, then the top rim fitted to area-summed edge points
+    /// (the points off the rim dropped) within it.
     pub circular: bool,
-    /// RMS residual of the geometric circle fit, px.
+    /// RMS residual of the geometric circle fit (of the rim's kept edge points when the border
+    /// was close enough to a circle to measure them), px.
     pub circle_rms_px: f64,
     /// Area enclosed by the sub-pixel border, px².
     pub area_px2: f64,
@@ -419,6 +423,166 @@ pub(crate) fn straight_part_inliers(points: &[PointPx]) -> Option<Vec<PointPx>> 
     Some(kept)
 }
 
+/// Fits the top rim of a circular hole around a first estimate: [`circle_edge_points`], then
+/// [`fit_top_rim`], twice (the second pass re-centres the scan windows on the first fit). Returns
+/// the circle and the RMS residual of the points it kept; `None` when too few points are left.
+fn refit_circle(img: &GrayImage, first: fit::Circle) -> Option<(fit::Circle, f64)> {
+    let mut circle = first;
+    let mut rms = f64::INFINITY;
+    for _ in 0..2 {
+        (circle, rms) = fit_top_rim(&circle_edge_points(img, circle)?)?;
+    }
+    Some((circle, rms))
+}
+
+/// Smallest scatter of the edge points that [`fit_top_rim`] assumes, px.
+const MIN_RIM_SIGMA_PX: f64 = 0.02;
+
+/// Edge points further than this many robust standard deviations from the circle are dropped.
+const RIM_GATE: f64 = 2.5;
+
+/// Geometric circle fit of a hole's edge points to its top rim, robust to a part of the rim that
+/// is off. Off the optical axis a camera sees part of the inner wall of a through-hole on the side
+/// away from the axis, inside the top rim, and the edge points there leave the rim (inwards where
+/// a dim wall adds to the dark sums, either way where the wall's bottom rim lies within a pixel
+/// of the top rim), while the rest of the rim is clean. So the first circle is the least median
+/// of squares one among the circles through three points spread over half or two thirds of the
+/// rim (which can all lie on its clean part), the scatter σ comes from its median residual
+/// (Rousseeuw's estimate), and the points within [`RIM_GATE`]·σ of the circle are fitted, then
+/// those within that of the new fit (σ now from its RMS), until the kept set settles. (A wall lit as brightly as the
+/// face would turn the dark region into a symmetric lens, whose far arc no fit of the image alone
+/// can tell from the rim.) Returns the circle and the RMS residual of the kept points; `None`
+/// when fewer than half the points (or [`MIN_CIRCLE_POINTS`]) are kept.
+fn fit_top_rim(points: &[PointPx]) -> Option<(fit::Circle, f64)> {
+    let n = points.len();
+    if n < MIN_CIRCLE_POINTS {
+        return None;
+    }
+    let residual = |c: &fit::Circle, p: &PointPx| (p[0] - c.center[0]).hypot(p[1] - c.center[1]) - c.radius;
+    let (first, _) = fit::fit_circle(points)?;
+    let mut around: Vec<PointPx> = points.to_vec();
+    around.sort_by(|a, b| {
+        let angle = |p: &PointPx| (p[1] - first.center[1]).atan2(p[0] - first.center[0]);
+        angle(a).total_cmp(&angle(b))
+    });
+    let mut best: Option<(fit::Circle, f64)> = None;
+    let mut absolute = Vec::with_capacity(n);
+    for spread in [n / 4, n / 3] {
+        for i in 0..n {
+            let Some(circle) = circle_through(around[i], around[(i + spread) % n], around[(i + 2 * spread) % n]) else { continue };
+            absolute.clear();
+            absolute.extend(points.iter().map(|p| residual(&circle, p).abs()));
+            let median = contours::median(&mut absolute);
+            if best.is_none_or(|(_, m)| median < m) {
+                best = Some((circle, median));
+            }
+        }
+    }
+    let (mut circle, median) = best?;
+    let mut sigma = 1.4826 * (1.0 + 5.0 / (n - 3) as f64) * median;
+    let (mut kept, mut rms) = (0, f64::INFINITY);
+    for _ in 0..10 {
+        let gate = RIM_GATE * sigma.max(MIN_RIM_SIGMA_PX);
+        let inliers: Vec<PointPx> = points.iter().copied().filter(|p| residual(&circle, p).abs() <= gate).collect();
+        if inliers.len() < MIN_CIRCLE_POINTS.max(n / 2) {
+            return None;
+        }
+        if inliers.len() == kept {
+            break;
+        }
+        kept = inliers.len();
+        (circle, rms) = fit::fit_circle(&inliers)?;
+        // The RMS of a three-parameter fit underestimates the scatter by √((k − 3)/k).
+        sigma = rms * (kept as f64 / (kept - 3) as f64).sqrt();
+    }
+    Some((circle, rms))
+}
+
+/// The circle through three points; `None` when they are (nearly) collinear.
+fn circle_through(a: PointPx, b: PointPx, c: PointPx) -> Option<fit::Circle> {
+    let (bx, by, cx, cy) = (b[0] - a[0], b[1] - a[1], c[0] - a[0], c[1] - a[1]);
+    let d = 2.0 * (bx * cy - by * cx);
+    if d.abs() < 1e-9 {
+        return None;
+    }
+    let (b2, c2) = (bx * bx + by * by, cx * cx + cy * cy);
+    let (ux, uy) = ((cy * b2 - by * c2) / d, (bx * c2 - cx * b2) / d);
+    Some(fit::Circle { center: [a[0] + ux, a[1] + uy], radius: ux.hypot(uy) })
+}
+
+/// Depth of the scan window inside a hole's predicted edge, px: enough for a focused edge's
+/// transition, and short, so a dim wall seen inside the rim (see [`fit_top_rim`]) and the noise
+/// of the dark pixels add little to the sums.
+const HOLE_SCAN_INWARD: i64 = 2;
+
+/// Fewest area-summed edge points [`circle_edge_points`] returns.
+const MIN_CIRCLE_POINTS: usize = 12;
+
+/// Sub-pixel edge points of a dark circular hole in a bright face near `circle`, by area summation
+/// as in [`side_edge_points`]: each pixel column crossing the top or bottom arc (and each row
+/// crossing the left or right arc, where the edge is steeper than 45°) sums the dark fraction
+/// `(bright − I)/(bright − dark)` over a window from [`SCAN_HALF`] px outside to
+/// [`HOLE_SCAN_INWARD`] px inside the predicted edge (cut at the hole's centre line), which puts the edge at that column's centre exactly for a straight
+/// anti-aliased edge, whatever its sub-pixel phase. The levels are the hole's own: the median
+/// inside `radius − 2` px and in the ring 5–7 px beyond the edge. `None` when fewer than
+/// [`MIN_CIRCLE_POINTS`] points fit in the image or there is no contrast.
+fn circle_edge_points(img: &GrayImage, circle: fit::Circle) -> Option<Vec<PointPx>> {
+    let ([cu, cv], r) = (circle.center, circle.radius);
+    let (w, h) = (img.width() as i64, img.height() as i64);
+    let raw = img.as_raw();
+    let (mut dark, mut bright) = (Vec::new(), Vec::new());
+    let reach = (r + SCAN_HALF as f64 + 4.0).ceil() as i64;
+    for v in (cv.round() as i64 - reach).max(0)..=(cv.round() as i64 + reach).min(h - 1) {
+        for u in (cu.round() as i64 - reach).max(0)..=(cu.round() as i64 + reach).min(w - 1) {
+            let d = (u as f64 - cu).hypot(v as f64 - cv);
+            let value = raw[(v * w + u) as usize] as f64;
+            if d <= r - 2.0 {
+                dark.push(value);
+            } else if (r + 5.0..=r + 7.0).contains(&d) {
+                bright.push(value);
+            }
+        }
+    }
+    if dark.is_empty() || bright.is_empty() {
+        return None;
+    }
+    let (dark, bright) = (contours::median(&mut dark), contours::median(&mut bright));
+    if bright - dark < 1.0 {
+        return None;
+    }
+    let mut points = Vec::new();
+    let half_chord = r / std::f64::consts::SQRT_2;
+    // Axis 0: columns (s = u, q = v) for the top and bottom arcs; axis 1: rows for the sides.
+    for axis in 0..2 {
+        let (cs, cq, len_s, len_q) = if axis == 0 { (cu, cv, w, h) } else { (cv, cu, h, w) };
+        let at = |s: i64, q: i64| raw[(if axis == 0 { q * w + s } else { s * w + q }) as usize] as f64;
+        let centre_line = cq.round() as i64;
+        for s in (cs - half_chord).ceil() as i64..=(cs + half_chord).floor() as i64 {
+            if s < 0 || s >= len_s {
+                continue;
+            }
+            let depth = (r * r - (s as f64 - cs).powi(2)).max(0.0).sqrt();
+            for sign in [-1.0, 1.0] {
+                // Window from SCAN_HALF px outside the predicted edge's pixel to HOLE_SCAN_INWARD
+                // px inside it, cut at the centre line (the other arc's edge lies beyond it).
+                let edge_pixel = (cq + sign * depth).round() as i64;
+                let (first, last) = if sign < 0.0 {
+                    (edge_pixel - SCAN_HALF, (edge_pixel + HOLE_SCAN_INWARD).min(centre_line))
+                } else {
+                    ((edge_pixel - HOLE_SCAN_INWARD).max(centre_line), edge_pixel + SCAN_HALF)
+                };
+                if first < 0 || last >= len_q {
+                    continue;
+                }
+                let covered: f64 = (first..=last).map(|q| (bright - at(s, q)) / (bright - dark)).sum();
+                let edge = if sign < 0.0 { last as f64 + 0.5 - covered } else { first as f64 - 0.5 + covered };
+                points.push(if axis == 0 { [s as f64, edge] } else { [edge, s as f64] });
+            }
+        }
+    }
+    (points.len() >= MIN_CIRCLE_POINTS).then_some(points)
+}
+
 /// Sub-pixel border, area, circle fit and enclosing circle of one hole border.
 fn measure_hole(img: &GrayImage, border: &Contour, params: &OfflineParams) -> Option<Hole> {
     let traced = border.points_px();
@@ -432,7 +596,10 @@ fn measure_hole(img: &GrayImage, border: &Contour, params: &OfflineParams) -> Op
         return None;
     }
     let centroid = contours::polygon_centroid(&polygon)?;
-    let fitted = fit::fit_circle(&polygon);
+    // A border that a circle roughly fits is measured again: area-summed edge points around the
+    // first circle, fitted as the outer envelope of what is seen through the hole (see
+    // `fit_top_rim`).
+    let fitted = fit::fit_circle(&polygon).map(|(c, rms)| if rms <= 2.0 * params.circle_rms_max_px { refit_circle(img, c).unwrap_or((c, rms)) } else { (c, rms) });
     let circular = fitted.is_some_and(|(_, rms)| rms <= params.circle_rms_max_px);
     let (circle, rms) = match fitted {
         Some((c, rms)) if circular => (c, rms),
@@ -447,4 +614,32 @@ fn measure_hole(img: &GrayImage, border: &Contour, params: &OfflineParams) -> Op
         centroid_px: centroid,
         contour_px: polygon,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn top_rim_fit_drops_edge_points_pulled_inwards_by_a_visible_wall() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let (center, radius) = ([40.3, 27.8], 6.0);
+        // 48 points with 0.04 px noise; over a quarter of the rim (the side away from the axis,
+        // where the wall's bottom rim lies within a pixel of the top rim) they are 0.35–0.5 px off,
+        // mostly inwards.
+        let points: Vec<PointPx> = (0..48)
+            .map(|k| {
+                let a = k as f64 / 48.0 * std::f64::consts::TAU;
+                let off_rim = if a.cos() < -0.7 { if k % 3 == 0 { 0.35 } else { -0.5 + 0.1 * (k % 2) as f64 } } else { 0.0 };
+                let r = radius + off_rim + rng.random_range(-0.07..0.07);
+                [center[0] + r * a.cos(), center[1] + r * a.sin()]
+            })
+            .collect();
+        let off = |c: &fit::Circle| (c.center[0] - center[0]).hypot(c.center[1] - center[1]);
+        let (plain, _) = fit::fit_circle(&points).unwrap();
+        let (rim, rms) = fit_top_rim(&points).unwrap();
+        assert!(off(&plain) > 0.05, "the wall biases a plain fit: {}", off(&plain));
+        assert!(off(&rim) < 0.02 && (rim.radius - radius).abs() < 0.02 && rms < 0.05, "rim fit {rim:?} ({} px off), rms {rms}", off(&rim));
+    }
 }
