@@ -104,23 +104,25 @@ fn offline_hole_centres_of_rendered_frames_within_a_tenth_of_a_pixel() {
 
 #[test]
 fn online_locate_on_rendered_frames_finds_the_mark_point_and_angle() {
-    locate_errors(&["frame-a", "frame-b", "frame-c"]);
+    locate_errors(&["frame-a", "frame-b", "frame-c"], 11, 3);
 }
 
-/// Known gap: frame-d's chamfered corners are not what the rounded-corner template expects.
+/// Frame-d: chamfered corners, and an antenna break and a slot 3 and 9 mm inside the bottom side,
+/// which the coarse pyramid levels merge with it. With a fine search of ±1 px these placements
+/// gave a pose on the upper corner at 12.82° and a mark out of view at −13.30°.
 #[test]
-#[ignore = "known gap: frame-d (chamfered polygon outline) is not located at -5.18° (score 0.689)"]
 fn online_locate_of_a_chamfered_outline() {
-    locate_errors(&["frame-d"]);
+    locate_errors(&["frame-d"], 20, 10);
 }
 
-/// Asserts the online acceptance over three random placements of each named frame model.
-fn locate_errors(names: &[&str]) {
+/// Asserts the online acceptance over `placements` random placements of each named frame model,
+/// drawn from `seed`.
+fn locate_errors(names: &[&str], seed: u64, placements: usize) {
     let scenario = scenario_with_all_frames();
     let spec = &scenario.spec;
     let renderer = Renderer::new(Antialiasing::from_settings(&spec.render)).unwrap();
     let meshes = CellMeshes::upload(&renderer, &scenario).unwrap();
-    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let (offline_d, online_d) = (spec.cameras.offline.mm_per_px(), spec.cameras.online.mm_per_px());
     let (mut worst_mark, mut worst_theta) = (0.0f64, 0.0f64);
     for (k, model) in scenario.frames.iter().enumerate().filter(|(_, m)| names.contains(&m.name.as_str())) {
@@ -140,7 +142,7 @@ fn locate_errors(names: &[&str]) {
         let camera = online_camera(spec, model.thickness_m);
         let c = camera.pose_world_from_camera.translation.vector;
         let floor = (spec.pallet.size_mm[2] - spec.pallet.pocket_depth_mm) * 1e-3;
-        for _ in 0..3 {
+        for _ in 0..placements {
             let yaw = rng.random_range(-15.0f64..15.0).to_radians();
             let frame = pose(c.x + rng.random_range(-0.008..0.008), c.y + rng.random_range(-0.008..0.008), floor, yaw);
             let scene = Scene {

@@ -258,6 +258,14 @@ fn thinned(points: &[PointPx], count: usize) -> Vec<PointPx> {
     points.iter().step_by(points.len().div_ceil(count.max(1)).max(1)).copied().collect()
 }
 
+/// Reach of the fine search around the doubled position of the previous level, px. The doubled
+/// position of a level's best pose is within a pixel of the best pose at the next level only
+/// where that level pinned the pose down; coarse levels merge close parallel edges into one thick
+/// band (frame-d's antenna break and slot run 3 and 9 mm inside its bottom side), in which the
+/// pose can slide and tilt at no cost, and a reach of one pixel then left the search on a pose
+/// 1–2° off, so that another corner (the upper one, its second side out of view) scored better.
+const FINE_REACH_PX: i32 = 2;
+
 /// Finds the template in an online image. Returns [`VisionError::NotFound`] when no pose scores
 /// well enough, when the mark point would lie outside the image, or when either straight side at
 /// p4 is not visible enough to refine the pose.
@@ -322,8 +330,8 @@ pub fn locate(img: &GrayImage, template: &Template, params: &LocateParams) -> Re
         return Err(not_found(0.0, "no pose puts enough template edge in view near image edges".into()));
     }
 
-    // Fine: local search on each finer level around each seed: ±2 px below the top level, where
-    // the coarse grid is widest, then ±1 px (the doubled position is off by at most one pixel).
+    // Fine: local search on each finer level around each seed, ±FINE_REACH_PX and ±2 halved
+    // angle steps.
     let fine_points = thinned(&template.points, 160);
     let mut best: Option<Candidate> = None;
     for seed in seeds {
@@ -332,7 +340,6 @@ pub fn locate(img: &GrayImage, template: &Template, params: &LocateParams) -> Re
         for level in (0..top).rev() {
             let f = (1 << level) as f64;
             let points = &fine_points;
-            let reach: i32 = if level == top - 1 { 2 } else { 1 };
             let min_in_view = (params.min_points_in_view * points.len() / template.points.len()).max(6);
             step /= 2.0;
             let (u0, v0, t0) = (c.u * 2.0, c.v * 2.0, c.theta);
@@ -340,8 +347,8 @@ pub fn locate(img: &GrayImage, template: &Template, params: &LocateParams) -> Re
             for da in -2..=2 {
                 let theta = t0 + da as f64 * step;
                 let offsets = rotated_offsets(points, theta, 1.0 / f);
-                for dy in -reach..=reach {
-                    for dx in -reach..=reach {
+                for dy in -FINE_REACH_PX..=FINE_REACH_PX {
+                    for dx in -FINE_REACH_PX..=FINE_REACH_PX {
                         let (u, v) = (u0 + dx as f64, v0 + dy as f64);
                         if let Some(cost) = chamfer_cost(&maps[level], &offsets, u as i32, v as i32, min_in_view, cap, bound)
                             && cost < c.cost
