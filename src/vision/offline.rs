@@ -438,6 +438,10 @@ fn refit_circle(img: &GrayImage, first: fit::Circle) -> Option<(fit::Circle, f64
 /// Smallest scatter of the edge points that [`fit_top_rim`] assumes, px.
 const MIN_RIM_SIGMA_PX: f64 = 0.02;
 
+/// At most this many starting points (evenly spread) of the three-point circles of
+/// [`fit_top_rim`], for each of its two spreads.
+const RIM_START_POINTS: usize = 24;
+
 /// Edge points further than this many robust standard deviations from the circle are dropped.
 const RIM_GATE: f64 = 2.5;
 
@@ -447,7 +451,7 @@ const RIM_GATE: f64 = 2.5;
 /// a dim wall adds to the dark sums, either way where the wall's bottom rim lies within a pixel
 /// of the top rim), while the rest of the rim is clean. So the first circle is the least median
 /// of squares one among the circles through three points spread over half or two thirds of the
-/// rim (which can all lie on its clean part), the scatter σ comes from its median residual
+/// rim (which can all lie on its clean part; up to [`RIM_START_POINTS`] of each), the scatter σ comes from its median residual
 /// (Rousseeuw's estimate), and the points within [`RIM_GATE`]·σ of the circle are fitted, then
 /// those within that of the new fit (σ now from its RMS), until the kept set settles. (A wall lit as brightly as the
 /// face would turn the dark region into a symmetric lens, whose far arc no fit of the image alone
@@ -468,7 +472,7 @@ fn fit_top_rim(points: &[PointPx]) -> Option<(fit::Circle, f64)> {
     let mut best: Option<(fit::Circle, f64)> = None;
     let mut absolute = Vec::with_capacity(n);
     for spread in [n / 4, n / 3] {
-        for i in 0..n {
+        for i in (0..n).step_by(n.div_ceil(RIM_START_POINTS)) {
             let Some(circle) = circle_through(around[i], around[(i + spread) % n], around[(i + 2 * spread) % n]) else { continue };
             absolute.clear();
             absolute.extend(points.iter().map(|p| residual(&circle, p).abs()));
