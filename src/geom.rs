@@ -352,6 +352,22 @@ pub fn boundary_gap(a: &Polygon, b: &Polygon) -> f64 {
     best
 }
 
+/// Index of the mark point p4 of seed 000 (Fig. 10b, eq. 12) among the four corners of a frame's
+/// rectangle, in image axes (u right, v down): the corner furthest along the frame's axis (the
+/// long side's direction `axis_angle_rad`, from +u towards +v) plus across it towards the axis
+/// turned by +90° (towards +v while the axis points to +u), i.e. the largest sum of the two
+/// frame-local coordinates about `center`. That is the lower-right corner while the axis lies
+/// within 45° of +u, and the same corner of the frame at any angle, as the vision's corner order
+/// and the grasp planner both need. `corners` may come in any order; 0 when it is empty.
+pub fn mark_corner_index(corners: &[[f64; 2]], center: [f64; 2], axis_angle_rad: f64) -> usize {
+    let (c, s) = (axis_angle_rad.cos(), axis_angle_rad.sin());
+    let along_plus_across = |p: &[f64; 2]| {
+        let (du, dv) = (p[0] - center[0], p[1] - center[1]);
+        (du * c + dv * s) + (-du * s + dv * c)
+    };
+    (0..corners.len()).max_by(|&i, &j| along_plus_across(&corners[i]).total_cmp(&along_plus_across(&corners[j]))).unwrap_or(0)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -420,5 +436,17 @@ mod tests {
         let c = Shape::Circle { center: P2::new(1.5, 0.0), radius: 1.0 }.to_polygon(1e-8);
         assert!((boundary_gap(&a, &b) - 1.0).abs() < 1e-6);
         assert_eq!(boundary_gap(&a, &c), 0.0);
+    }
+
+    #[test]
+    fn mark_corner_is_the_same_corner_of_the_frame_at_any_angle() {
+        // A 80 × 40 rectangle; its mark corner in frame-local axes is (+40, +20).
+        for k in -179..=179 {
+            let a = (k as f64).to_radians();
+            let (c, s) = (a.cos(), a.sin());
+            let at = |x: f64, y: f64| [10.0 + x * c - y * s, -5.0 + x * s + y * c];
+            let corners = [at(-40.0, 20.0), at(40.0, -20.0), at(40.0, 20.0), at(-40.0, -20.0)];
+            assert_eq!(mark_corner_index(&corners, [10.0, -5.0], a), 2, "axis at {k}°");
+        }
     }
 }

@@ -42,9 +42,8 @@ pub struct OutlineMeasure {
     pub center: P2,
     /// The frame's axis angle θ (its length direction) from +u towards +v, radians.
     pub angle_rad: f64,
-    /// The four corners of the minimum enclosing rectangle, in any order. The corner lying
-    /// furthest along the axis and across it in +v (seed 000's lower-right `p4`) is the mark
-    /// point of eq. 12.
+    /// The four corners of the minimum enclosing rectangle, in any order. The mark point `p4` of
+    /// eq. 12 among them is [`crate::geom::mark_corner_index`]'s (as the vision's `corners_px[3]`).
     pub corners: [P2; 4],
     /// The measured outer contour, when the vision has one; without it the rectangle of
     /// `corners` stands for the outline.

@@ -107,7 +107,8 @@ impl Scene {
             Some(c) => local_poly(c),
             None => rectangle(&o.corners.map(|c| local(&c))),
         });
-        let p4 = *o.corners.iter().max_by(|a, b| local(a).coords.sum().total_cmp(&local(b).coords.sum())).unwrap_or(&o.center);
+        let corners = o.corners.map(|c| [c.x, c.y]);
+        let p4 = o.corners[crate::geom::mark_corner_index(&corners, [o.center.x, o.center.y], o.angle_rad)];
         Scene { holes, outline, square: *square, center: o.center, theta: o.angle_rad, p4 }
     }
 

@@ -24,8 +24,10 @@ pub struct RotatedRect {
 }
 
 impl RotatedRect {
-    /// The four corners p1..p4: p4 is the lower-right corner (largest u + v), and p1, p2, p3, p4
-    /// run clockwise on screen, so p1→p4 is the bottom side (seed 000 Fig. 10b, eq. 7).
+    /// The four corners p1..p4: p4 is the mark point ([`crate::geom::mark_corner_index`]: the
+    /// lower-right corner while the long side lies within 45° of +u, the same corner of the frame
+    /// at any angle), and p1, p2, p3, p4 run clockwise on screen, so p1→p4 runs along the long side
+    /// (the bottom side; seed 000 Fig. 10b, eq. 7).
     pub fn corners(&self) -> [PointPx; 4] {
         let a = self.angle_deg.to_radians();
         let (ax, ay) = (a.cos(), a.sin());
@@ -42,7 +44,7 @@ impl RotatedRect {
             let aq = (q[1] - c[1]).atan2(q[0] - c[0]);
             ap.total_cmp(&aq)
         });
-        let lr = (0..4).max_by(|&i, &j| (pts[i][0] + pts[i][1]).total_cmp(&(pts[j][0] + pts[j][1]))).expect("4 corners");
+        let lr = crate::geom::mark_corner_index(&pts, c, a);
         [pts[(lr + 1) % 4], pts[(lr + 2) % 4], pts[(lr + 3) % 4], pts[lr]]
     }
 }

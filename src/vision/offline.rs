@@ -52,7 +52,8 @@ pub struct Outline {
     /// Perimeter of the sub-pixel outer border (rounded corners included), px.
     pub perimeter_px: f64,
     /// Corners p1..p4 of the fitted rectangle (virtual corners of the straight sides), clockwise on
-    /// screen, p4 the lower-right one (largest u + v), p1→p4 the bottom side.
+    /// screen, p4 the mark point (the lower-right corner while the long side lies within 45° of
+    /// +u; see [`crate::geom::mark_corner_index`]), p1→p4 the bottom side.
     pub corners_px: [PointPx; 4],
     /// The sub-pixel outer border as a closed polygon, px.
     pub contour_px: Vec<PointPx>,
