@@ -68,35 +68,31 @@ pub fn run<R: TrialRunner>(plan: &Plan, runner: &R, dir: &Path, opts: &SweepOpti
     let scenarios = plan.scenarios()?;
     let done = store::prepare(dir, &manifest, opts.resume)?;
     let (total, shard) = (plan.trial_count(), opts.shard);
-    // `prepare` checked that the ids done are all in the shard
-    let todo = shard.len_of(total) - done.len() as u64;
     let unit_of = |trial_id: u64| {
         let (p, seed, _) = plan.locate(trial_id).expect("the ids run are in the plan");
         p.id as usize * plan.seeds as usize + (seed.wrapping_sub(p.seed)) as usize
     };
     let mut units: Vec<Mutex<Unit<R::Prepared>>> = (0..plan.points.len() * plan.seeds as usize).map(|_| Mutex::new(Unit { prepared: None, left: 0 })).collect();
-    for id in (0..).map(|k| shard.nth_id(k)).take_while(|&id| id < total).filter(|id| !done.contains(id)) {
+    let todo: Vec<u64> = (0..).map(|k| shard.nth_id(k)).take_while(|&id| id < total).filter(|id| !done.contains(id)).collect();
+    for &id in &todo {
         units[unit_of(id)].get_mut().expect("not shared yet").left += 1;
     }
+    let order = claim_order(&todo, unit_of, opts.jobs.max(1));
     let mut appender = Appender::open(dir)?;
     let next = AtomicU64::new(0);
     let stop = AtomicBool::new(false);
-    let mut status = Progress { done: 0, total: todo, failed: 0, elapsed: Duration::ZERO };
+    let mut status = Progress { done: 0, total: todo.len() as u64, failed: 0, elapsed: Duration::ZERO };
     let mut first_error = None;
     std::thread::scope(|s| {
         let (tx, rx) = mpsc::channel::<Result<TrialRecord, SweepError>>();
         for _ in 0..opts.jobs.max(1) {
             let tx = tx.clone();
-            let (done, next, stop, scenarios, units) = (&done, &next, &stop, &scenarios, &units);
+            let (order, next, stop, scenarios, units) = (&order, &next, &stop, &scenarios, &units);
             s.spawn(move || {
                 while !stop.load(Ordering::Relaxed) {
-                    let trial_id = shard.nth_id(next.fetch_add(1, Ordering::Relaxed));
-                    if trial_id >= total {
+                    let Some(&trial_id) = order.get(next.fetch_add(1, Ordering::Relaxed) as usize) else {
                         break;
-                    }
-                    if done.contains(&trial_id) {
-                        continue;
-                    }
+                    };
                     let (point, seed, trial) = plan.locate(trial_id).expect("the ids run are in the plan");
                     let unit = &units[unit_of(trial_id)];
                     let result = prepared(unit, || {
@@ -146,6 +142,20 @@ pub fn run<R: TrialRunner>(plan: &Plan, runner: &R, dir: &Path, opts: &SweepOpti
     Ok(RunStats { ran: status.done, resumed: done.len() as u64, wall: start.elapsed() })
 }
 
+/// The order in which the workers claim the trials `todo` (ascending ids, each scenario
+/// instance's a contiguous run): `jobs` instances at a time, their trials interleaved, so that
+/// each worker starts on an instance of its own and their setups are built side by side rather
+/// than one after another while the other workers wait.
+fn claim_order(todo: &[u64], unit_of: impl Fn(u64) -> usize, jobs: usize) -> Vec<u64> {
+    let runs: Vec<&[u64]> = todo.chunk_by(|&a, &b| unit_of(a) == unit_of(b)).collect();
+    let mut order = Vec::with_capacity(todo.len());
+    for block in runs.chunks(jobs) {
+        let longest = block.iter().map(|r| r.len()).max().unwrap_or(0);
+        order.extend((0..longest).flat_map(|k| block.iter().filter_map(move |r| r.get(k).copied())));
+    }
+    order
+}
+
 /// The unit's prepared state, built now (under its lock, so only once) if it is not there.
 fn prepared<P>(unit: &Mutex<Unit<P>>, build: impl FnOnce() -> Result<P, RunnerError>) -> Result<Arc<P>, RunnerError> {
     let mut u = unit.lock().unwrap_or_else(|e| e.into_inner());
@@ -153,4 +163,18 @@ fn prepared<P>(unit: &Mutex<Unit<P>>, build: impl FnOnce() -> Result<P, RunnerEr
         u.prepared = Some(Arc::new(build()?));
     }
     Ok(Arc::clone(u.prepared.as_ref().expect("just built")))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::claim_order;
+
+    #[test]
+    fn workers_claim_the_first_trials_of_different_instances_first() {
+        let unit = |id: u64| [0, 0, 0, 1, 1, 2, 2, 3][id as usize];
+        let todo = [0, 1, 2, 3, 4, 5, 6, 7];
+        assert_eq!(claim_order(&todo, unit, 2), [0, 3, 1, 4, 2, 5, 7, 6]);
+        assert_eq!(claim_order(&todo, unit, 1), todo);
+        assert_eq!(claim_order(&[1, 2, 6], unit, 3), [1, 6, 2]);
+    }
 }
