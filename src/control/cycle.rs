@@ -70,8 +70,8 @@ impl PoseMm {
 #[serde(rename_all = "snake_case")]
 pub enum LocateMethod {
     /// Seed 000 §4.3: the edge template of the corner at p4, matched by the Hausdorff distance
-    /// ([`vision::locate`]). Kept for comparison: on the 4 × 50 experiment it misses 1–1.5 % of
-    /// frame-a's placements (coarse score below the acceptance level).
+    /// ([`vision::locate`]). Kept for comparison: on the 4 × 50 experiment it places all 200, as
+    /// the outline does, at a little more vision time per trial.
     Template,
     /// The default: the whole outline measured as the offline stage measures it
     /// ([`vision::analyze`]): p4 and the p1 → p4 angle of the fitted rectangle. Needs the whole
