@@ -1,8 +1,11 @@
-//! Closed-loop trials per second on the 4 × 50 grasping experiment (fresh world, one online
-//! render, the locate, the cycle's physics; renderer, meshes, calibrations and plans built once):
+//! Closed-loop trials per second on the 4 × 50 grasping experiment (a world per trial or per group
+//! of consecutive loads, one online render per load, the locate, the cycle's physics; renderer,
+//! meshes, calibrations and plans built once):
 //!
 //! - `outline`: `scenarios/grasping-4x50.toml` as shipped (the default whole-outline locate);
-//! - `template`: the same with seed 000's edge-template locate.
+//! - `template`: the same with seed 000's edge-template locate;
+//! - `continuous`: `scenarios/continuous.toml`, four consecutive loads to a world (the pallets
+//!   flowing in between, the head adjusted every two loads), run a group at a time.
 //!
 //! Criterion's element throughput is trials per second; the bench also prints the mean
 //! wall-clock split by stage.
@@ -24,12 +27,14 @@ fn bench_config(c: &mut Criterion, name: &str, file: &str, locate: LocateMethod)
     let (mut next, mut runs, mut split) = (0u64, 0.0, [0.0f64; 5]);
     group.bench_function(name, |b| {
         b.iter(|| {
-            for _ in 0..TRIALS_PER_ITERATION {
-                let w = twin.run_trial(next % u64::from(scenario.spec.trials)).unwrap().wall;
-                next += 1;
-                runs += 1.0;
-                for (acc, v) in split.iter_mut().zip([w.physics_s, w.render_s, w.vision_s, w.planning_s, w.total_s]) {
-                    *acc += v;
+            let mut done = 0;
+            while done < TRIALS_PER_ITERATION {
+                for run in twin.run_group(next % u64::from(scenario.spec.trials)).unwrap() {
+                    let w = run.wall;
+                    (next, done, runs) = (next + 1, done + 1, runs + 1.0);
+                    for (acc, v) in split.iter_mut().zip([w.physics_s, w.render_s, w.vision_s, w.planning_s, w.total_s]) {
+                        *acc += v;
+                    }
                 }
             }
         })
@@ -42,6 +47,7 @@ fn bench_config(c: &mut Criterion, name: &str, file: &str, locate: LocateMethod)
 fn bench(c: &mut Criterion) {
     bench_config(c, "outline", "grasping-4x50.toml", LocateMethod::Outline);
     bench_config(c, "template", "grasping-4x50.toml", LocateMethod::Template);
+    bench_config(c, "continuous", "continuous.toml", LocateMethod::Outline);
 }
 
 criterion_group!(benches, bench);
