@@ -36,8 +36,8 @@ pub struct Mesh {
     /// Triangles, three indices each, counter-clockwise seen from outside.
     pub indices: Vec<u32>,
     /// The creases an image can show as a step (model-local end points, m), which the renderer
-    /// anti-aliases analytically: for an extrusion, every ring at both ends and the vertical
-    /// edges where a ring turns by more than [`FEATURE_ANGLE_RAD`]. When empty, the renderer
+    /// anti-aliases analytically: for an extrusion, every ring at its top and the vertical edges
+    /// where a ring turns by more than [`FEATURE_ANGLE_RAD`] (see `push_ring_edges`). When empty, the renderer
     /// finds them from the triangles ([`Mesh::fold_edges`]).
     pub feature_edges: Vec<[[f32; 3]; 2]>,
 }
@@ -151,15 +151,19 @@ impl Mesh {
         self.feature_edges.extend(other.feature_edges);
     }
 
-    /// The edges of `ring` at heights `z` and `z0`, and the vertical edges from `z0` to
-    /// `z` where it turns by more than [`FEATURE_ANGLE_RAD`].
+    /// The edges of `ring` at the top `z`, and the vertical edges from `z0` to `z` where it turns
+    /// by more than [`FEATURE_ANGLE_RAD`]. The bottom rim at `z0` is left out: the prisms stand on
+    /// a surface, so where it shows (a hole's far wall, a wall turned to the camera) it parts a dim
+    /// wall from the dim surface below, and whenever the wall is thin in the image it lies within
+    /// a pixel of the top rim, where its analytic coverage would mix the pixels across the top
+    /// rim (against a 64-sample render of frame-b at 2592×1944: 580 pixels 24–132 grey levels off
+    /// next to its holes with it, 3 without, at the ends of rim segments).
     fn push_ring_edges(&mut self, ring: &Polygon, z0: f64, z: f64) {
         let p = &ring.points;
         let n = p.len();
         let cos_max = FEATURE_ANGLE_RAD.cos();
         for i in 0..n {
             let (a, b, c) = (p[(i + n - 1) % n], p[i], p[(i + 1) % n]);
-            self.feature_edges.push([[b.x, b.y, z0], [c.x, c.y, z0]].map(|q| q.map(|v| v as f32)));
             self.feature_edges.push([[b.x, b.y, z], [c.x, c.y, z]].map(|q| q.map(|v| v as f32)));
             let (d0, d1) = (b - a, c - b);
             let (l0, l1) = (d0.norm(), d1.norm());
@@ -335,15 +339,16 @@ mod tests {
     }
 
     #[test]
-    fn a_box_has_twelve_feature_edges_and_a_frame_has_its_rims_and_corners() {
+    fn a_box_has_its_top_and_side_edges_and_a_frame_its_top_rims_and_corners() {
         let cuboid = Mesh::cuboid([0.4, 0.3, 0.02]).unwrap();
-        assert_eq!(cuboid.feature_edges.len(), 12);
+        assert_eq!(cuboid.feature_edges.len(), 8, "four at the top, four upright");
         assert_eq!(cuboid.fold_edges().len(), 12);
         let scenario = Scenario::default_embedded().unwrap();
         let model = &scenario.frames[0];
         let mesh = Mesh::frame(model).unwrap();
         let edges = &mesh.feature_edges;
-        // Rims at the top and the bottom: as long together as twice every ring's perimeter.
+        // Rims at the top only: as long together as every ring's perimeter.
+        assert!(edges.iter().filter(|[a, b]| a[2] == b[2]).all(|[a, _]| a[2] == model.thickness_m as f32), "a rim below the top");
         let rims: f64 = edges
             .iter()
             .filter(|[a, b]| a[2] == b[2])
@@ -353,7 +358,7 @@ mod tests {
         let perimeter: f64 = rings
             .map(|p| p.edges().map(|(a, b)| (b - a).norm()).sum::<f64>())
             .sum();
-        assert!((rims - 2.0 * perimeter).abs() < 1e-6 * perimeter, "rims {rims} m, 2 × perimeter {perimeter} m");
+        assert!((rims - perimeter).abs() < 1e-6 * perimeter, "rims {rims} m, perimeter {perimeter} m");
         // Vertical edges only where a ring turns sharply: not along the tessellated arcs.
         let verticals = edges.iter().filter(|[a, b]| a[2] != b[2]).count();
         assert!(verticals < 100, "{verticals} vertical edges");
