@@ -11,7 +11,7 @@
 //
 // Hidden edges are rejected by the scene's depth buffer: the edge is pulled towards the camera by
 // a relative EDGE_DEPTH_PULL (0.05 % of its distance, 0.15 mm at 0.3 m), so an edge lying on the
-// visible surface passes and one under a surface (a hole's bottom rim under the top face) fails.
+// visible surface passes and one under a surface (a box's far upright edge behind its face) fails.
 // Coordinates: as shade.wgsl; `fb` coordinates are framebuffer pixels with centres at i + 0.5.
 
 struct View {
