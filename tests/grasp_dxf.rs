@@ -170,10 +170,15 @@ fn empty_unknown_and_unsupported_content_are_errors() {
     let no_entities = Dxf::default().g(0, "SECTION").g(2, "HEADER").g(0, "ENDSEC").g(0, "EOF").0;
     assert!(error(&no_entities).1.contains("no ENTITIES section"));
     assert!(error(&Dxf::entities(Dxf::default())).1.contains("no closed loop"));
-    let spline = Dxf::entities(rounded_rect(Dxf::default(), [0.0, 0.0], 140.0, 70.0, 5.0).g(0, "SPLINE").g(10, 1.0).g(20, 2.0));
+    let solid = Dxf::entities(rounded_rect(Dxf::default(), [0.0, 0.0], 140.0, 70.0, 5.0).g(0, "SOLID").g(10, 1.0).g(20, 2.0));
+    let (line, message) = error(&solid);
+    assert_eq!(line, Some(line_of(&solid, "SOLID")));
+    assert!(message.contains("unsupported entity SOLID") && message.contains("--layer"), "{message}");
+    // A SPLINE with one control point and no knots names its line and what it lacks.
+    let spline = Dxf::entities(rounded_rect(Dxf::default(), [0.0, 0.0], 140.0, 70.0, 5.0).g(0, "SPLINE").g(71, 3).g(10, 1.0).g(20, 2.0).g(30, 0.0));
     let (line, message) = error(&spline);
     assert_eq!(line, Some(line_of(&spline, "SPLINE")));
-    assert!(message.contains("unsupported entity SPLINE"), "{message}");
+    assert!(message.contains("1 control points for degree 3"), "{message}");
     let radius = Dxf::entities(rounded_rect(Dxf::default(), [0.0, 0.0], 140.0, 70.0, 5.0).circle([0.0, 0.0], -1.0));
     assert!(error(&radius).1.contains("radius -1 is not positive"));
 }
@@ -197,6 +202,14 @@ fn a_drawing_in_inches_is_scaled_to_millimetres() {
     let (lo, hi) = m.outline.bounding_box();
     assert!((hi.x - lo.x - 0.1524).abs() < 1e-9, "6 in = 152.4 mm");
     assert!((m.holes[0].area() - std::f64::consts::PI * 0.00635f64.powi(2)).abs() < 1e-12);
-    let bad = text.replace("$INSUNITS\n 70\n1\n", "$INSUNITS\n 70\n13\n");
-    assert!(error(&bad).1.contains("unit code 13"), "{}", error(&bad).1);
+    let bad = text.replace("$INSUNITS\n 70\n1\n", "$INSUNITS\n 70\n99\n");
+    assert!(error(&bad).1.contains("unit code 99"), "{}", error(&bad).1);
+    // Code 13 is micrometres.
+    let microns = rounded_rect(Dxf::default(), [0.0, 0.0], 60_000.0, 30_000.0, 2_000.0).circle([10_000.0, 0.0], 1_000.0);
+    let text = Dxf::default().g(0, "SECTION").g(2, "HEADER").g(9, "$INSUNITS").g(70, 13).g(0, "ENDSEC").g(0, "SECTION").g(2, "ENTITIES").0
+        + &microns.0
+        + &Dxf::default().g(0, "ENDSEC").g(0, "EOF").0;
+    let m = parse_text(&text).unwrap();
+    let (lo, hi) = m.outline.bounding_box();
+    assert!((hi.x - lo.x - 0.060).abs() < 1e-9, "60 000 µm = 60 mm");
 }

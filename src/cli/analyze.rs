@@ -36,6 +36,9 @@ pub struct AnalyzeArgs {
     /// Thickness of a DXF frame model, mm (a drawing has none).
     #[arg(long, default_value_t = celltwin::scenario::dxf::DEFAULT_DXF_THICKNESS_MM)]
     pub thickness_mm: f64,
+    /// A layer of the DXF drawing that is the part (repeatable; default: every layer).
+    #[arg(long = "layer", value_name = "NAME", requires = "frame")]
+    pub layers: Vec<String>,
     /// Scenario whose cameras and suction head to use (default: the embedded default scenario).
     #[arg(long)]
     pub scenario: Option<PathBuf>,
@@ -122,16 +125,22 @@ pub fn run(args: &AnalyzeArgs) -> anyhow::Result<i32> {
     })
 }
 
+/// A frame model: a DXF drawing with this thickness and these layers (all when none), or a
+/// frame-model file (which says both itself: `--layer` is then an error).
+pub fn load_frame(path: &Path, thickness_mm: f64, layers: &[String]) -> anyhow::Result<FrameModel> {
+    if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("dxf")) {
+        let opts = celltwin::scenario::dxf::DxfOptions { thickness_mm, layers: layers.to_vec(), ..Default::default() };
+        return Ok(celltwin::scenario::dxf::load(path, &opts)?);
+    }
+    anyhow::ensure!(layers.is_empty(), "{}: --layer applies to a DXF drawing; a frame-model file names its drawing's layers with `layers`", path.display());
+    Ok(FrameModel::load(path)?)
+}
+
 /// The offline camera's photo of the frame model at `path` on its stand (a seeded pose from the
 /// scenario's seed), and the pixel size: `--mm-per-px`, or eq. 8 over ten photos against the
 /// drawing's outline.
 fn photograph(path: &Path, args: &AnalyzeArgs, scenario: &Scenario) -> anyhow::Result<(GrayImage, f64)> {
-    let model = if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("dxf")) {
-        let opts = celltwin::scenario::dxf::DxfOptions { thickness_mm: args.thickness_mm, ..Default::default() };
-        celltwin::scenario::dxf::load(path, &opts)?
-    } else {
-        FrameModel::load(path)?
-    };
+    let model = load_frame(path, args.thickness_mm, &args.layers)?;
     let mut scenario = scenario.clone();
     scenario.frames = vec![model];
     let imaging = Imaging::new(&scenario)?;

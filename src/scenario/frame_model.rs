@@ -33,6 +33,20 @@ struct RawFrameModel {
     holes: Vec<RawHole>,
 }
 
+/// A frame-model file whose geometry is a DXF drawing: `drawing` (relative to the file) and the
+/// `layers` that are the part (default: all), with what a drawing does not say.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawDrawingModel {
+    name: String,
+    thickness_mm: f64,
+    density_kg_m3: Option<f64>,
+    min_web_mm: Option<f64>,
+    drawing: String,
+    #[serde(default)]
+    layers: Vec<String>,
+}
+
 #[derive(Debug, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 enum RawOutline {
@@ -80,9 +94,13 @@ impl FrameModel {
         Self::parse(path, &text)
     }
 
-    /// Parse and validate frame-model text; `path` names it in errors.
+    /// Parse and validate frame-model text; `path` names it in errors (and locates the drawing
+    /// of a model with a `drawing` key).
     pub fn parse(path: &Path, text: &str) -> Result<FrameModel, InputError> {
         let src = SourceText { path, text };
+        if toml::from_str::<toml::Table>(text).is_ok_and(|t| t.contains_key("drawing")) {
+            return from_drawing(&src, src.parse()?);
+        }
         let raw: RawFrameModel = src.parse()?;
         build(&src, raw)
     }
@@ -165,6 +183,28 @@ fn polygon(src: &SourceText, field: &str, pts: &[[f64; 2]]) -> Result<Shape, Inp
 
 fn angle(deg: Option<f64>) -> f64 {
     deg.unwrap_or(0.0).to_radians()
+}
+
+/// A model whose geometry is the drawing it names, read with its layers and sizes.
+fn from_drawing(src: &SourceText, raw: RawDrawingModel) -> Result<FrameModel, InputError> {
+    if raw.name.trim().is_empty() {
+        return Err(src.invalid("name", "the name is empty", "a non-empty model name"));
+    }
+    positive(src, "thickness_mm", raw.thickness_mm)?;
+    let density_kg_m3 = raw.density_kg_m3.unwrap_or(DEFAULT_DENSITY_KG_M3);
+    positive(src, "density_kg_m3", density_kg_m3)?;
+    let min_web_mm = raw.min_web_mm.unwrap_or(DEFAULT_MIN_WEB_MM);
+    non_negative(src, "min_web_mm", min_web_mm)?;
+    if raw.layers.iter().any(|l| l.trim().is_empty()) {
+        return Err(src.invalid("layers", "a layer name is empty", "the names of the drawing's layers that are the part"));
+    }
+    let drawing = src.path.parent().unwrap_or(Path::new("")).join(&raw.drawing);
+    let options = super::dxf::DxfOptions { thickness_mm: raw.thickness_mm, density_kg_m3, min_web_mm, layers: raw.layers };
+    let model = super::dxf::load(&drawing, &options).map_err(|e| match e {
+        InputError::Io { path, error } => src.invalid("drawing", format!("cannot read {}: {error}", path.display()), "a DXF drawing, its path relative to this file"),
+        other => other,
+    })?;
+    Ok(FrameModel { name: raw.name, source: src.path.to_path_buf(), ..model })
 }
 
 fn build(src: &SourceText, raw: RawFrameModel) -> Result<FrameModel, InputError> {
