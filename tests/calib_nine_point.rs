@@ -139,7 +139,7 @@ fn coincident_pixels_are_an_error() {
 fn csv_errors_name_file_line_and_column() {
     let path = Path::new("pairs.csv");
     let err = parse_pairs_csv("u_px,v_px,x_mm,y_mm\n1,2,3,4\n5,abc,7,8\n", path).unwrap_err();
-    assert_eq!(err.to_string(), "pairs.csv:3: column `v_px` is `abc`; expected a finite number");
+    assert_eq!(err.to_string(), "pairs.csv:3: column `v_px` is `abc`; expected a finite number (at most 1e9 in magnitude)");
     let err = parse_pairs_csv("u,v,x,y\n1,2,3,4\n", path).unwrap_err();
     assert!(matches!(err, CalibError::CsvHeader { line: 1, .. }), "{err}");
     let err = parse_pairs_csv("# comment\n\nu_px,v_px,x_mm,y_mm\n1,2,3\n", path).unwrap_err();

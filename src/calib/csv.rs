@@ -10,6 +10,9 @@ pub const PAIRS_CSV_HEADER: &str = "u_px,v_px,x_mm,y_mm";
 
 const COLUMNS: [&str; 4] = ["u_px", "v_px", "x_mm", "y_mm"];
 
+/// The largest magnitude a cell may have (pixels or millimetres): beyond it a fit overflows.
+const MAX_CELL: f64 = 1e9;
+
 /// Read calibration pairs from a CSV file with the header [`PAIRS_CSV_HEADER`]; blank lines and
 /// lines starting with `#` are skipped, cells may be padded with spaces. Errors name the file, the
 /// 1-based line and, for a bad cell, the column.
@@ -43,7 +46,7 @@ pub fn parse_pairs_csv(text: &str, path: &Path) -> Result<Vec<PointPair>, CalibE
             v[k] = cell
                 .parse::<f64>()
                 .ok()
-                .filter(|x| x.is_finite())
+                .filter(|x| x.is_finite() && x.abs() <= MAX_CELL)
                 .ok_or_else(|| CalibError::CsvCell { path: path.to_owned(), line, column, value: (*cell).to_owned() })?;
         }
         Ok(PointPair { u_px: v[0], v_px: v[1], x_mm: v[2], y_mm: v[3] })

@@ -112,8 +112,8 @@ pub enum CalibError {
         /// Cells expected.
         expected: usize,
     },
-    /// A CSV cell is not a finite number.
-    #[error("{}:{line}: column `{column}` is `{value}`; expected a finite number", .path.display())]
+    /// A CSV cell is not a finite number of at most 1e9 in magnitude.
+    #[error("{}:{line}: column `{column}` is `{value}`; expected a finite number (at most 1e9 in magnitude)", .path.display())]
     CsvCell {
         /// The file.
         path: PathBuf,
