@@ -889,6 +889,41 @@ fn a_template_point_of_1e19_px_is_refused_by_locate_not_a_panic() {
     assert!(stderr.contains("template.json") && stderr.contains("beyond"), "{stderr}");
 }
 
+/// Found while writing the sweep tests: a file that is a device (`/dev/zero`) was read until
+/// memory ran out. Frame models, scenarios and drawings must be regular files now.
+#[test]
+fn a_frame_model_or_drawing_that_is_a_device_is_an_error_not_an_endless_read() {
+    let e = FrameModel::load(Path::new("/dev/zero")).unwrap_err().to_string();
+    assert!(e.contains("/dev/zero") && e.contains("not a regular file"), "{e}");
+    let dir = tempfile::tempdir().unwrap();
+    let drawing = dir.path().join("zero.dxf");
+    std::os::unix::fs::symlink("/dev/zero", &drawing).unwrap();
+    let e = celltwin::scenario::dxf::load(&drawing, &DxfOptions::default()).unwrap_err().to_string();
+    assert!(e.contains("zero.dxf") && e.contains("not a regular file"), "{e}");
+}
+
+/// Found by `dxf_…`: the dxf crate turns the header's dates into calendar times and panics on a
+/// date far out of range (`$TDCREATE` of 1e300 days). An ASCII drawing's date is checked first
+/// (an error with its line); in a binary drawing the library's panic is caught and reported.
+#[test]
+fn a_drawing_dated_1e300_days_is_an_error_not_a_panic() {
+    let dir = root().join("tests/fixtures/dxf");
+    let text = std::fs::read_to_string(dir.join("version-r2018.dxf")).unwrap();
+    let at = text.find("$TDCREATE").unwrap();
+    let value_start = at + text[at..].find("\n 40\r\n").or_else(|| text[at..].find("\n 40\n")).unwrap();
+    let line_end = |from: usize| from + text[from..].find('\n').unwrap() + 1;
+    let (value_line_start, value_line_end) = (line_end(value_start + 1), line_end(line_end(value_start + 1)));
+    let dated = format!("{}1e300\r\n{}", &text[..value_line_start], &text[value_line_end..]);
+    let e = parse_bytes(Path::new("dated.dxf"), dated.as_bytes(), &DxfOptions::default()).unwrap_err().to_string();
+    assert!(e.starts_with("dated.dxf:") && e.contains("$TDCREATE") && e.contains("1e300"), "{e}");
+    let mut binary = std::fs::read(dir.join("binary-r2018.dxf")).unwrap();
+    let name = binary.windows(10).position(|w| w == b"$TDCREATE\0").unwrap();
+    // The name, its code 40 (two bytes), then the date as a little-endian f64.
+    binary[name + 12..name + 20].copy_from_slice(&1e300f64.to_le_bytes());
+    let e = parse_bytes(Path::new("dated-binary.dxf"), &binary, &DxfOptions::default()).unwrap_err().to_string();
+    assert!(e.starts_with("dated-binary.dxf") && e.contains("could not read"), "{e}");
+}
+
 #[test]
 fn a_calibration_cell_of_1e308_is_an_error_naming_its_line_not_an_infinite_fit() {
     let path = root().join("assets/calib/table9.csv");

@@ -297,3 +297,154 @@ fn the_merge_and_report_commands_write_junit_and_html_and_exit_1_on_failed_accep
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_celltwin")).arg("merge").arg(&shards[0]).arg("--out").arg(&merged).output().unwrap();
     assert_eq!(out.status.code(), Some(2), "merging into a directory with results is refused");
 }
+
+/// A sweep directory cut by a kill in the middle of writing a record: its records and the torn
+/// last line, and how many records are complete.
+fn torn_sweep(dir: &Path) -> usize {
+    run(&grid(), &TestRunner, dir, opts(2, Shard::ALL, false)).unwrap();
+    let text = read(dir, files::TRIALS);
+    let last = text.lines().last().unwrap();
+    fs::write(dir.join(files::TRIALS), &text.as_bytes()[..text.len() - last.len() / 2 - 1]).unwrap();
+    text.lines().count() - 1
+}
+
+#[test]
+fn a_torn_last_line_is_a_trial_not_done_for_merge_and_report() {
+    let root = tempfile::tempdir().unwrap();
+    let cut = root.path().join("cut");
+    let complete = torn_sweep(&cut);
+    assert_eq!(sweep::read_records(&cut).unwrap().len(), complete);
+    let summary = sweep::write_summary(&cut).unwrap();
+    assert_eq!((summary.trials as usize, summary.planned), (complete, grid().trial_count()), "the summary counts the torn trial as not run");
+    let merged = root.path().join("merged");
+    let (_, missing) = sweep::merge(std::slice::from_ref(&cut), &merged).unwrap();
+    assert_eq!(missing, 1, "merge takes the torn trial as missing");
+    assert_eq!(read(&merged, files::TRIALS).lines().count(), complete);
+    assert!(read(&merged, files::TRIALS).ends_with('\n'));
+    let celltwin = |args: &[&std::ffi::OsStr]| std::process::Command::new(env!("CARGO_BIN_EXE_celltwin")).args(args).output().unwrap();
+    let out = celltwin(&["report".as_ref(), cut.as_os_str()]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = celltwin(&["merge".as_ref(), cut.as_os_str(), "--out".as_ref(), root.path().join("merged-cli").as_os_str()]);
+    assert_eq!(out.status.code(), Some(1), "not an error, an incomplete result: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("1 planned trials are in none"), "{}", String::from_utf8_lossy(&out.stderr));
+}
+
+/// Runs a child process of this test binary: the test `name` (an ignored one) with `env`, as the
+/// user nobody when this process is root (so that file permissions hold), with a file-size limit
+/// when `fsize` is given. Returns its stdout.
+fn child(name: &str, env: &[(&str, &Path)], drop_root: bool, fsize: Option<u64>) -> String {
+    use std::os::unix::process::CommandExt;
+    let mut cmd = std::process::Command::new(std::env::current_exe().unwrap());
+    cmd.args(["--ignored", "--exact", name, "--nocapture", "--test-threads=1"]);
+    for (k, v) in env {
+        cmd.env(k, v);
+    }
+    // SAFETY: the closure only calls async-signal-safe setrlimit between fork and exec.
+    if let Some(bytes) = fsize {
+        unsafe {
+            cmd.pre_exec(move || {
+                let limit = libc::rlimit { rlim_cur: bytes, rlim_max: bytes };
+                if libc::setrlimit(libc::RLIMIT_FSIZE, &limit) == 0 { Ok(()) } else { Err(std::io::Error::last_os_error()) }
+            });
+        }
+    }
+    if drop_root && unsafe { libc::geteuid() } == 0 {
+        cmd.uid(65534).gid(65534);
+    }
+    let out = cmd.output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(out.status.success(), "the child failed: {stdout}{}", String::from_utf8_lossy(&out.stderr));
+    stdout
+}
+
+/// The child of the file-size and read-only tests: run (or resume) the grid into
+/// `CELLTWIN_TEST_DIR` and print the error it ends with.
+#[test]
+#[ignore = "the child process of the file-size and read-only tests"]
+fn child_sweep_that_cannot_write() {
+    let dir = PathBuf::from(std::env::var_os("CELLTWIN_TEST_DIR").expect("run by a parent test"));
+    // As `celltwin` does: a file-size limit is then a write error, not SIGXFSZ.
+    unsafe {
+        libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
+    }
+    let e = run(&grid(), &TestRunner, &dir, opts(2, Shard::ALL, std::env::var_os("CELLTWIN_TEST_RESUME").is_some())).unwrap_err();
+    println!("SWEEP ERROR: {e}");
+}
+
+#[test]
+fn a_file_size_limit_stops_the_sweep_with_a_clear_error_and_keeps_every_record_before_it() {
+    let (whole, cut) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    run(&grid(), &TestRunner, whole.path(), opts(2, Shard::ALL, false)).unwrap();
+    let full = read(whole.path(), files::TRIALS).len() as u64;
+    let limit = full / 3;
+    assert!((read(whole.path(), files::MANIFEST).len() as u64) < limit, "the manifest fits under the limit");
+    let out = child("child_sweep_that_cannot_write", &[("CELLTWIN_TEST_DIR", cut.path())], false, Some(limit));
+    let message = out.lines().find_map(|l| l.split_once("SWEEP ERROR: ").map(|(_, m)| m)).unwrap_or_else(|| panic!("{out}"));
+    assert!(message.contains("trials.jsonl") && message.contains("could not be recorded") && message.contains("File too large"), "{message}");
+    let text = read(cut.path(), files::TRIALS);
+    assert!(text.ends_with('\n') && text.len() as u64 <= limit, "no torn line is left");
+    let kept: Vec<serde_json::Value> = text.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert!(!kept.is_empty() && message.contains(&format!("the {} trials recorded before it are intact", kept.len())), "{message}");
+    let whole_text = read(whole.path(), files::TRIALS);
+    let whole_lines: Vec<&str> = whole_text.lines().collect();
+    for line in text.lines() {
+        assert!(whole_lines.contains(&line), "a kept record is the record the trial gives");
+    }
+    serde_json::from_str::<serde_json::Value>(&read(cut.path(), files::MANIFEST)).expect("sweep.json intact");
+    let stats = run(&grid(), &TestRunner, cut.path(), opts(2, Shard::ALL, true)).unwrap();
+    assert_eq!(stats.resumed as usize, kept.len());
+    assert_eq!(read(cut.path(), files::TRIALS), read(whole.path(), files::TRIALS), "resumed with room, the sweep is whole");
+}
+
+#[test]
+fn a_read_only_output_directory_is_a_clear_error_and_its_records_stay() {
+    let root = tempfile::tempdir().unwrap();
+    let dir = root.path().join("sweep");
+    let killed = run(&grid(), &StopsAfter { left: AtomicU64::new(40) }, &dir, opts(2, Shard::ALL, false)).unwrap_err();
+    assert!(matches!(killed, SweepError::Runner { .. }));
+    let before: Vec<(String, Vec<u8>)> = [files::TRIALS, files::MANIFEST].iter().map(|f| (f.to_string(), fs::read(dir.join(f)).unwrap())).collect();
+    use std::os::unix::fs::PermissionsExt;
+    let mode = |p: &Path, m: u32| fs::set_permissions(p, fs::Permissions::from_mode(m)).unwrap();
+    mode(root.path(), 0o755);
+    for f in [files::TRIALS, files::MANIFEST] {
+        mode(&dir.join(f), 0o444);
+    }
+    mode(&dir.join(files::RENDERS), 0o555);
+    mode(&dir, 0o555);
+    let out = child("child_sweep_that_cannot_write", &[("CELLTWIN_TEST_DIR", &dir), ("CELLTWIN_TEST_RESUME", Path::new("1"))], true, None);
+    mode(&dir, 0o755);
+    let message = out.lines().find_map(|l| l.split_once("SWEEP ERROR: ").map(|(_, m)| m)).unwrap_or_else(|| panic!("{out}"));
+    assert!(message.contains("cannot write to the output directory") && message.contains("Permission denied"), "{message}");
+    for (f, bytes) in before {
+        assert_eq!(fs::read(dir.join(&f)).unwrap(), bytes, "{f} is as it was");
+    }
+}
+
+#[test]
+fn a_record_naming_a_render_outside_its_directory_is_corrupt_and_merge_writes_nothing_there() {
+    let root = tempfile::tempdir().unwrap();
+    let dir = root.path().join("sweep");
+    run(&grid(), &TestRunner, &dir, opts(2, Shard::ALL, false)).unwrap();
+    let text = read(&dir, files::TRIALS);
+    let (i, line) = text.lines().enumerate().find(|(_, l)| l.contains("\"render\":\"renders/")).unwrap();
+    let mut rec: serde_json::Value = serde_json::from_str(line).unwrap();
+    rec["render"] = serde_json::json!("../../outside.png");
+    let tampered: Vec<String> = text.lines().enumerate().map(|(k, l)| if k == i { rec.to_string() } else { l.to_string() }).collect();
+    fs::write(dir.join(files::TRIALS), tampered.join("\n") + "\n").unwrap();
+    let e = sweep::merge(std::slice::from_ref(&dir), &root.path().join("a/b")).unwrap_err();
+    assert!(matches!(e, SweepError::Corrupt { line: Some(_), .. }) && e.to_string().contains("names the render `../../outside.png`"), "{e}");
+    assert!(!root.path().join("outside.png").exists());
+    assert!(celltwin::report::report_html(&dir).is_err(), "the report refuses it too");
+}
+
+#[test]
+fn a_records_file_that_is_a_device_is_an_error_not_an_endless_read() {
+    let dir = tempfile::tempdir().unwrap();
+    run(&grid(), &TestRunner, dir.path(), opts(2, Shard::ALL, false)).unwrap();
+    fs::remove_file(dir.path().join(files::TRIALS)).unwrap();
+    std::os::unix::fs::symlink("/dev/zero", dir.path().join(files::TRIALS)).unwrap();
+    let e = sweep::read_records(dir.path()).unwrap_err();
+    assert!(e.to_string().contains("not a regular file"), "{e}");
+    let e = run(&grid(), &TestRunner, dir.path(), opts(2, Shard::ALL, true)).unwrap_err();
+    assert!(e.to_string().contains("not a regular file"), "{e}");
+}

@@ -174,7 +174,11 @@ fn failures(h: &mut String, dir: &Path, summary: &Summary, records: &[TrialRecor
 /// A render as PNG bytes, scaled down to [`THUMBNAIL_WIDTH_PX`] when wider (the full-size file
 /// stays linked next to the report).
 fn thumbnail(path: &Path) -> Result<Vec<u8>, ReportError> {
-    let bytes = std::fs::read(path).map_err(|error| ReportError::Io { path: path.to_path_buf(), error })?;
+    let io = |error| ReportError::Io { path: path.to_path_buf(), error };
+    if !std::fs::metadata(path).map_err(io)?.is_file() {
+        return Err(ReportError::Render { path: path.to_path_buf(), problem: "not a regular file".into() });
+    }
+    let bytes = std::fs::read(path).map_err(io)?;
     let img = image::load_from_memory(&bytes).map_err(|e| ReportError::Render { path: path.to_path_buf(), problem: e.to_string() })?;
     if img.width() <= THUMBNAIL_WIDTH_PX {
         return Ok(bytes);

@@ -19,7 +19,9 @@
 //! own parse errors and swallows some (a bad value inside an entity ends the entity list without
 //! an error), so an ASCII file is first scanned group by group here: every group code and value is
 //! checked against the type DXF gives its code, and the line of every entity is recorded, to name
-//! the entity that an open loop or a thin web starts from.
+//! the entity that an open loop or a thin web starts from. The library panics on a few values it
+//! does not check (header dates far out of range); the scan refuses those in an ASCII file, and a
+//! panic in the library (a binary file) is caught and reported as an error naming the file.
 
 use std::collections::{BTreeSet, HashMap};
 use std::f64::consts::TAU;
@@ -30,7 +32,7 @@ use dxf::enums::Units;
 use dxf::{Drawing, DxfError, ExpectedType};
 use nalgebra::{Matrix2, Vector2};
 
-use super::error::{InputError, Location, SourceText};
+use super::error::{InputError, Location, SourceText, read_bytes};
 use super::frame_model::{DEFAULT_DENSITY_KG_M3, DEFAULT_MIN_WEB_MM, FrameModel, MAX_HOLES, MAX_POLYGON_VERTICES, check_webs};
 use crate::geom::{P2, Polygon, Shape, arc_segments, point_segment_distance};
 
@@ -50,6 +52,9 @@ const MAX_POINTS: usize = (MAX_HOLES + 1) * MAX_POLYGON_VERTICES;
 const MAX_COORDINATE_M: f64 = 1000.0;
 /// Halvings of a spline's knot span at most, while tessellating it.
 const MAX_SPLINE_DEPTH: u32 = 30;
+/// The header's date variables (Julian days), and the largest the reader passes to the library.
+const DATE_VARIABLES: [&str; 4] = ["$TDCREATE", "$TDUCREATE", "$TDUPDATE", "$TDUUPDATE"];
+const MAX_JULIAN_DAY: f64 = 1e7;
 
 /// What a DXF drawing does not say about the frame, and which of its layers are the part.
 #[derive(Debug, Clone, PartialEq)]
@@ -72,8 +77,7 @@ impl Default for DxfOptions {
 
 /// Read a DXF drawing (ASCII or binary) as a frame model named after the file's stem.
 pub fn load(path: &Path, options: &DxfOptions) -> Result<FrameModel, InputError> {
-    let bytes = std::fs::read(path).map_err(|error| InputError::Io { path: path.to_path_buf(), error })?;
-    parse_bytes(path, &bytes, options)
+    parse_bytes(path, &read_bytes(path)?, options)
 }
 
 /// Parse ASCII DXF text as a frame model; `path` names it in errors and gives the model its name.
@@ -98,7 +102,7 @@ pub fn parse_bytes(path: &Path, bytes: &[u8], options: &DxfOptions) -> Result<Fr
     }
     let binary = bytes.starts_with(b"AutoCAD Binary DXF");
     let scan = if binary || bytes.starts_with(b"AutoCAD DXB") { None } else { Some(Scan::new(path, bytes)?) };
-    let drawing = Drawing::load(&mut &bytes[..]).map_err(|e| library_error(path, binary, e))?;
+    let drawing = load_drawing(bytes).map_err(|panic| InputError::Syntax { at: at(None), message: format!("the DXF library could not read the drawing ({panic})") })?.map_err(|e| library_error(path, binary, e))?;
     if scan.as_ref().is_some_and(|s| !s.has_entities) {
         return Err(invalid(None, "ENTITIES", "the drawing has no ENTITIES section".into(), "a DXF drawing with an ENTITIES section"));
     }
@@ -116,6 +120,30 @@ pub fn parse_bytes(path: &Path, bytes: &[u8], options: &DxfOptions) -> Result<Fr
     let mut loops = loops;
     join(path, pieces, &mut loops, &hint)?;
     build(path, loops, options, &hint)
+}
+
+thread_local! {
+    /// Whether this thread is inside the library, where a panic is caught and reported as an error.
+    static IN_LIBRARY: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// The library's reading of `bytes`, or the message of a panic in it. The library panics on some
+/// hostile values it does not check (such as a header date of 1e300 days); the panic is caught
+/// here, and kept from the panic hook's output, so that it becomes an error naming the file.
+fn load_drawing(bytes: &[u8]) -> Result<Result<Drawing, DxfError>, String> {
+    static QUIET_HOOK: std::sync::Once = std::sync::Once::new();
+    QUIET_HOOK.call_once(|| {
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if !IN_LIBRARY.with(std::cell::Cell::get) {
+                previous(info);
+            }
+        }));
+    });
+    IN_LIBRARY.with(|f| f.set(true));
+    let result = std::panic::catch_unwind(|| Drawing::load(&mut &bytes[..]));
+    IN_LIBRARY.with(|f| f.set(false));
+    result.map_err(|p| p.downcast_ref::<String>().cloned().or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string())).unwrap_or_else(|| "a panic".into()))
 }
 
 /// Millimetres per drawing unit (`$INSUNITS`; unitless drawings are taken as mm).
@@ -230,6 +258,15 @@ impl Scan {
                 (Some((0, p)), 2) if p == "SECTION" => {
                     scan.has_entities |= v == "ENTITIES";
                     section = Some(v.to_string());
+                }
+                // The library turns these dates into calendar times and panics far out of range.
+                (Some((9, p)), 40) if DATE_VARIABLES.contains(&p.as_str()) && !(v.parse::<f64>().is_ok_and(|d| d.abs() <= MAX_JULIAN_DAY)) => {
+                    return Err(InputError::Invalid {
+                        at: Location { path: path.to_path_buf(), line: Some(value_line) },
+                        field: p.clone(),
+                        problem: format!("the date {v} (days)"),
+                        expected: format!("a Julian day number of at most {MAX_JULIAN_DAY}"),
+                    });
                 }
                 (Some((9, p)), 70) if p == "$INSUNITS" && !(0..=24).contains(&v.parse::<i16>().unwrap_or(-1)) => {
                     return Err(InputError::Invalid {

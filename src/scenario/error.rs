@@ -139,7 +139,24 @@ impl SourceText<'_> {
     }
 }
 
-/// Read a file into a string.
+/// The largest input file read, bytes: far beyond any scenario, frame model or drawing.
+pub const MAX_INPUT_BYTES: u64 = 256 << 20;
+
+/// Read a file's bytes: a regular file (not a directory, nor a device that reads forever) of at
+/// most [`MAX_INPUT_BYTES`].
+pub fn read_bytes(path: &Path) -> Result<Vec<u8>, InputError> {
+    let io = |error| InputError::Io { path: path.to_path_buf(), error };
+    let md = std::fs::metadata(path).map_err(io)?;
+    if !md.is_file() {
+        return Err(io(std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a regular file")));
+    }
+    if md.len() > MAX_INPUT_BYTES {
+        return Err(io(std::io::Error::new(std::io::ErrorKind::InvalidData, format!("{} bytes, more than the {MAX_INPUT_BYTES} an input file may have", md.len()))));
+    }
+    std::fs::read(path).map_err(io)
+}
+
+/// Read a file (as [`read_bytes`]) into a string.
 pub fn read_text(path: &Path) -> Result<String, InputError> {
-    std::fs::read_to_string(path).map_err(|error| InputError::Io { path: path.to_path_buf(), error })
+    String::from_utf8(read_bytes(path)?).map_err(|e| InputError::Io { path: path.to_path_buf(), error: std::io::Error::new(std::io::ErrorKind::InvalidData, format!("not UTF-8 text ({e})")) })
 }

@@ -73,7 +73,7 @@ pub struct ScenarioSource {
 impl ScenarioSource {
     /// Read a scenario file.
     pub fn read(path: &Path) -> Result<ScenarioSource, SweepError> {
-        let text = std::fs::read_to_string(path).map_err(|error| InputError::Io { path: path.to_path_buf(), error })?;
+        let text = crate::scenario::error::read_text(path)?;
         Ok(ScenarioSource { path: path.to_path_buf(), text })
     }
 

@@ -207,6 +207,27 @@ pub enum SweepError {
         /// The runner's error.
         error: RunnerError,
     },
+    /// The output directory cannot be written (read-only, no permission, no space).
+    #[error("{}: cannot write to the output directory: {error}", dir.display())]
+    Unwritable {
+        /// The directory.
+        dir: PathBuf,
+        /// The OS error.
+        error: std::io::Error,
+    },
+    /// A finished trial's record (or its render) could not be written; the records before it are
+    /// kept.
+    #[error("{}: trial {trial_id} could not be recorded: {error}; the {records} trials recorded before it are intact (`--resume` runs the rest once the disk has room)", path.display())]
+    NotRecorded {
+        /// The file that could not be written.
+        path: PathBuf,
+        /// The trial.
+        trial_id: u64,
+        /// Records intact in `trials.jsonl`.
+        records: u64,
+        /// The OS error.
+        error: std::io::Error,
+    },
     /// Reading or writing a file failed.
     #[error("{}: {error}", path.display())]
     Io {

@@ -59,7 +59,8 @@ struct Unit<P> {
 }
 
 /// Run the plan's trials of `opts.shard` into `dir` and sort `trials.jsonl` by trial id when all
-/// have finished. `progress` is called on the calling thread after every trial. On a runner error
+/// have finished. `progress` is called on the calling thread once before the first trial and
+/// after every trial. On a runner error
 /// the workers stop, the trials finished so far stay in the directory (so `resume` can continue),
 /// and the error is returned.
 pub fn run<R: TrialRunner>(plan: &Plan, runner: &R, dir: &Path, opts: &SweepOptions, progress: &mut dyn FnMut(&Progress)) -> Result<RunStats, SweepError> {
@@ -78,11 +79,12 @@ pub fn run<R: TrialRunner>(plan: &Plan, runner: &R, dir: &Path, opts: &SweepOpti
         units[unit_of(id)].get_mut().expect("not shared yet").left += 1;
     }
     let order = claim_order(&todo, unit_of, opts.jobs.max(1));
-    let mut appender = Appender::open(dir)?;
+    let mut appender = Appender::open(dir, done.len() as u64)?;
     let next = AtomicU64::new(0);
     let stop = AtomicBool::new(false);
     let mut status = Progress { done: 0, total: todo.len() as u64, failed: 0, elapsed: Duration::ZERO };
     let mut first_error = None;
+    progress(&status);
     std::thread::scope(|s| {
         let (tx, rx) = mpsc::channel::<Result<TrialRecord, SweepError>>();
         for _ in 0..opts.jobs.max(1) {
@@ -117,6 +119,10 @@ pub fn run<R: TrialRunner>(plan: &Plan, runner: &R, dir: &Path, opts: &SweepOpti
         }
         drop(tx);
         for result in rx {
+            // After the first error nothing more is written: the workers are stopping.
+            if first_error.is_some() {
+                continue;
+            }
             let written = result.and_then(|rec| {
                 let failed = !rec.outcome.success;
                 appender.append(rec).map(|()| failed)

@@ -1,6 +1,13 @@
 //! The sweep directory on disk: the manifest, `trials.jsonl` (appended and flushed per trial,
 //! checked and repaired on resume, sorted by trial id when a run ends), renders, and merging shard
 //! directories into one.
+//!
+//! Nothing recorded is lost: a record is one line written by one `write`; a last line without its
+//! newline (torn by a kill in the middle of that write) is not a record, for resume, merge and
+//! report alike, and resume cuts it off and runs its trial again; a record that cannot be written
+//! (a full disk, a file-size limit) is cut off again, so the file keeps exactly the records before
+//! it; files that are rewritten whole (the manifest, the sorted records) go through a temporary
+//! file and a rename, so that a failure leaves the old file.
 
 use std::collections::BTreeMap;
 use std::fs::{self, File, OpenOptions};
@@ -32,32 +39,67 @@ pub fn render_path(trial_id: u64) -> String {
     format!("{}/trial-{trial_id}.png", files::RENDERS)
 }
 
+/// A sweep directory's file, which must be a regular file (not a device that reads forever).
+fn read_file(path: &Path) -> Result<Vec<u8>, SweepError> {
+    let md = fs::metadata(path).map_err(io(path))?;
+    if !md.is_file() {
+        return Err(SweepError::Corrupt { path: path.to_path_buf(), line: None, problem: "not a regular file".into() });
+    }
+    fs::read(path).map_err(io(path))
+}
+
 /// Read `DIR/sweep.json`.
 pub fn read_manifest(dir: &Path) -> Result<Manifest, SweepError> {
     let path = dir.join(files::MANIFEST);
-    let text = fs::read_to_string(&path).map_err(io(&path))?;
+    let text = String::from_utf8(read_file(&path)?).map_err(|e| SweepError::Corrupt { path: path.clone(), line: None, problem: e.to_string() })?;
     serde_json::from_str(&text).map_err(|e| SweepError::Corrupt { path, line: Some(e.line()), problem: e.to_string() })
 }
 
+/// Write `DIR/sweep.json` unless it already says the same.
 fn write_manifest(dir: &Path, m: &Manifest) -> Result<(), SweepError> {
     let path = dir.join(files::MANIFEST);
     let text = serde_json::to_string_pretty(m).expect("a manifest serialises") + "\n";
-    fs::write(&path, text).map_err(io(&path))
+    if read_file(&path).is_ok_and(|old| old == text.as_bytes()) {
+        return Ok(());
+    }
+    write_replacing(&path, text.as_bytes())
+}
+
+/// Write `path` whole through a temporary file and a rename: a failure (or a kill) leaves the old
+/// file as it was, and no temporary file.
+fn write_replacing(path: &Path, bytes: &[u8]) -> Result<(), SweepError> {
+    let mut name = path.file_name().unwrap_or_default().to_os_string();
+    name.push(".tmp");
+    let tmp = path.with_file_name(name);
+    if let Err(e) = fs::write(&tmp, bytes) {
+        let _ = fs::remove_file(&tmp);
+        return Err(io(&tmp)(e));
+    }
+    fs::rename(&tmp, path).map_err(|e| {
+        let _ = fs::remove_file(&tmp);
+        io(path)(e)
+    })
 }
 
 /// The complete lines of a `trials.jsonl` with their parsed records, and the byte length of the
 /// complete part (a last line without its newline is torn: a kill cut it short).
 fn read_lines(path: &Path) -> Result<(Vec<(TrialRecord, String)>, usize), SweepError> {
-    let bytes = match fs::read(path) {
+    let bytes = match read_file(path) {
         Ok(b) => b,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok((Vec::new(), 0)),
-        Err(e) => return Err(io(path)(e)),
+        Err(SweepError::Io { error, .. }) if error.kind() == std::io::ErrorKind::NotFound => return Ok((Vec::new(), 0)),
+        Err(e) => return Err(e),
     };
     let complete = bytes.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
     let text = std::str::from_utf8(&bytes[..complete]).map_err(|e| SweepError::Corrupt { path: path.to_path_buf(), line: None, problem: e.to_string() })?;
     let mut out = Vec::new();
     for (i, line) in text.lines().enumerate() {
-        let rec = serde_json::from_str(line).map_err(|e| SweepError::Corrupt { path: path.to_path_buf(), line: Some(i + 1), problem: e.to_string() })?;
+        let corrupt = |problem: String| SweepError::Corrupt { path: path.to_path_buf(), line: Some(i + 1), problem };
+        let rec: TrialRecord = serde_json::from_str(line).map_err(|e| corrupt(e.to_string()))?;
+        // The only render a record names is its own, inside the directory (merge copies it,
+        // report reads it).
+        if let Some(render) = rec.render.as_ref().filter(|r| **r != render_path(rec.trial_id)) {
+            return Err(corrupt(format!("trial {} names the render `{render}`; expected `{}`", rec.trial_id, render_path(rec.trial_id))));
+        }
         out.push((rec, line.to_string()));
     }
     Ok((out, complete))
@@ -90,7 +132,8 @@ fn check_ids<'a>(path: &Path, m: &Manifest, ids: impl Iterator<Item = &'a TrialR
 /// `resume`, a directory with results is refused; with it, the manifest must match, and a torn last
 /// line is cut off so that appending continues cleanly.
 pub(super) fn prepare(dir: &Path, m: &Manifest, resume: bool) -> Result<std::collections::BTreeSet<u64>, SweepError> {
-    fs::create_dir_all(dir.join(files::RENDERS)).map_err(io(dir))?;
+    let unwritable = |error| SweepError::Unwritable { dir: dir.to_path_buf(), error };
+    fs::create_dir_all(dir.join(files::RENDERS)).map_err(unwritable)?;
     let trials = dir.join(files::TRIALS);
     let in_use = |problem: &str| SweepError::OutputInUse { dir: dir.to_path_buf(), problem: problem.to_string() };
     let has_results = fs::metadata(&trials).is_ok_and(|md| md.len() > 0);
@@ -103,10 +146,13 @@ pub(super) fn prepare(dir: &Path, m: &Manifest, resume: bool) -> Result<std::col
             return Err(in_use("holds a different sweep (scenarios, --set, --seeds or --shard differ); choose another --out"));
         }
     }
-    write_manifest(dir, m)?;
+    write_manifest(dir, m).map_err(|e| match e {
+        SweepError::Io { error, .. } => unwritable(error),
+        other => other,
+    })?;
     let (lines, complete) = read_lines(&trials)?;
     if fs::metadata(&trials).is_ok_and(|md| md.len() as usize != complete) {
-        OpenOptions::new().write(true).open(&trials).and_then(|f| f.set_len(complete as u64)).map_err(io(&trials))?;
+        OpenOptions::new().write(true).open(&trials).and_then(|f| f.set_len(complete as u64)).map_err(unwritable)?;
     }
     check_ids(&trials, m, lines.iter().map(|(r, _)| r))?;
     Ok(lines.into_iter().map(|(r, _)| r.trial_id).collect())
@@ -116,28 +162,48 @@ pub(super) fn prepare(dir: &Path, m: &Manifest, resume: bool) -> Result<std::col
 pub(super) struct Appender {
     dir: PathBuf,
     file: File,
+    /// The file's length after the last record written.
+    len: u64,
+    /// Records in the file.
+    records: u64,
 }
 
 impl Appender {
-    /// Open `DIR/trials.jsonl` for appending.
-    pub(super) fn open(dir: &Path) -> Result<Appender, SweepError> {
+    /// Open `DIR/trials.jsonl`, which holds `records` records, for appending.
+    pub(super) fn open(dir: &Path, records: u64) -> Result<Appender, SweepError> {
         let path = dir.join(files::TRIALS);
-        let file = OpenOptions::new().create(true).append(true).open(&path).map_err(io(&path))?;
-        Ok(Appender { dir: dir.to_path_buf(), file })
+        let unwritable = |error| SweepError::Unwritable { dir: dir.to_path_buf(), error };
+        let file = OpenOptions::new().create(true).append(true).open(&path).map_err(unwritable)?;
+        let len = file.metadata().map_err(unwritable)?.len();
+        Ok(Appender { dir: dir.to_path_buf(), file, len, records })
     }
 
-    /// Write the record's render (if any) and then the record.
+    /// Write the record's render (if any) and then the record. When either cannot be written,
+    /// what was written of them is removed again and the file holds the records before it.
     pub(super) fn append(&mut self, mut rec: TrialRecord) -> Result<(), SweepError> {
+        let trial_id = rec.trial_id;
+        let not_recorded = |path: PathBuf, error, records| SweepError::NotRecorded { path, trial_id, records, error };
         if let Some(png) = rec.outcome.render_png.take() {
-            let rel = render_path(rec.trial_id);
+            let rel = render_path(trial_id);
             let path = self.dir.join(&rel);
-            fs::write(&path, png).map_err(io(&path))?;
+            if let Err(e) = fs::write(&path, png) {
+                let _ = fs::remove_file(&path);
+                return Err(not_recorded(path, e, self.records));
+            }
             rec.render = Some(rel);
         }
         let mut line = serde_json::to_string(&rec).expect("a record serialises");
         line.push('\n');
-        let path = self.dir.join(files::TRIALS);
-        self.file.write_all(line.as_bytes()).and_then(|_| self.file.flush()).map_err(io(&path))
+        if let Err(e) = self.file.write_all(line.as_bytes()).and_then(|_| self.file.flush()) {
+            let _ = self.file.set_len(self.len);
+            if let Some(rel) = &rec.render {
+                let _ = fs::remove_file(self.dir.join(rel));
+            }
+            return Err(not_recorded(self.dir.join(files::TRIALS), e, self.records));
+        }
+        self.len += line.len() as u64;
+        self.records += 1;
+        Ok(())
     }
 }
 
@@ -151,14 +217,12 @@ pub(super) fn sort_trials(dir: &Path) -> Result<(), SweepError> {
 }
 
 fn write_lines<'a>(path: &Path, lines: impl Iterator<Item = &'a str>) -> Result<(), SweepError> {
-    let tmp = path.with_extension("jsonl.tmp");
     let mut text = String::new();
     for l in lines {
         text.push_str(l);
         text.push('\n');
     }
-    fs::write(&tmp, text).map_err(io(&tmp))?;
-    fs::rename(&tmp, path).map_err(io(path))
+    write_replacing(path, text.as_bytes())
 }
 
 /// Merge shard directories into `out`: the same manifest, `trials.jsonl` (sorted by trial id) and

@@ -102,9 +102,14 @@ pub fn cases(ci: u32) -> u32 {
 }
 
 /// A proptest configuration of [`cases`]`(ci)` cases that does not write regression files (a
-/// found failure becomes a named test instead).
+/// found failure becomes a named test instead). The inputs are the same on every run (CI must not
+/// pass or fail by chance) unless `PROPTEST_RNG_SEED` asks for others (a nightly run).
 pub fn config(ci: u32) -> ProptestConfig {
-    ProptestConfig { cases: cases(ci), failure_persistence: None, max_shrink_iters: 256, ..ProptestConfig::default() }
+    let mut c = ProptestConfig { cases: cases(ci), failure_persistence: None, max_shrink_iters: 256, ..ProptestConfig::default() };
+    if std::env::var_os("PROPTEST_RNG_SEED").is_none() {
+        c.rng_seed = proptest::test_runner::RngSeed::Fixed(0xCE11_7A1B);
+    }
+    c
 }
 
 /// A value that breaks naive parsers: non-finite, huge, negative, zero, empty, of another type.
