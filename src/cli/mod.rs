@@ -8,6 +8,7 @@ mod calibrate;
 mod check;
 mod locate;
 mod merge;
+mod progress;
 mod render;
 mod report;
 mod run;
@@ -76,7 +77,7 @@ fn default_run() -> anyhow::Result<i32> {
     let s = &scenario.spec;
     println!("default scenario `{}`: {:?} cell, {} trials of {}", s.name, s.cell, s.trials, s.frames.join(", "));
     let out = std::path::Path::new(DEFAULT_OUT);
-    let summary = run::run_scenario(&scenario, Default::default(), out, true, 0)?;
+    let summary = run::run_scenario(&scenario, Default::default(), out, false, 0)?;
     run::print_table(&summary, out);
     println!("renders of the failed trials (and a few successes) are in {DEFAULT_OUT}/renders/");
     Ok(if summary.acceptance.met { 0 } else { 1 })

@@ -14,6 +14,8 @@ use celltwin::scenario::Scenario;
 use celltwin::control::{Compensation, LocateMethod};
 use celltwin::trial::{OutcomeClass, PipelineOptions, Twin, overlay};
 
+use super::progress::TrialProgress;
+
 /// Successful trials drawn for comparison with the failures.
 const SUCCESS_RENDERS: usize = 3;
 
@@ -45,6 +47,9 @@ pub struct RunArgs {
     /// frame model, written to DIR/stability.json.
     #[arg(long, default_value_t = 0)]
     pub stability: usize,
+    /// No progress (and no failed-trial notes) on stderr.
+    #[arg(long, short = 'q')]
+    pub quiet: bool,
 }
 
 /// `--locate` values.
@@ -94,7 +99,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<i32> {
     if let Some(seed) = args.seed {
         scenario.spec.seed = seed;
     }
-    let summary = run_scenario(&scenario, args.options(), &args.out, !args.json, args.stability)?;
+    let summary = run_scenario(&scenario, args.options(), &args.out, args.quiet, args.stability)?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&summary)?);
     } else {
@@ -103,10 +108,11 @@ pub fn run(args: &RunArgs) -> anyhow::Result<i32> {
     Ok(if summary.acceptance.met { 0 } else { 1 })
 }
 
-/// Run every trial of `scenario`, writing the outputs under `out`.
-/// With `stability > 0`, the stability experiment (Table 7) runs too.
-pub fn run_scenario(scenario: &Scenario, options: PipelineOptions, out: &Path, progress: bool, stability: usize) -> anyhow::Result<Summary> {
+/// Run every trial of `scenario`, writing the outputs under `out`, with progress on stderr unless
+/// `quiet`. With `stability > 0`, the stability experiment (Table 7) runs too.
+pub fn run_scenario(scenario: &Scenario, options: PipelineOptions, out: &Path, quiet: bool, stability: usize) -> anyhow::Result<Summary> {
     let started = Instant::now();
+    let mut progress = TrialProgress::new("run", u64::from(scenario.spec.trials), quiet);
     let renders = out.join("renders");
     fs::create_dir_all(&renders).with_context(|| format!("cannot create {}", renders.display()))?;
     let twin = Twin::new(scenario, options)?;
@@ -115,7 +121,7 @@ pub fn run_scenario(scenario: &Scenario, options: PipelineOptions, out: &Path, p
     if stability > 0 {
         let rows = twin.offline_stability(stability)?;
         for r in &rows {
-            eprintln!("stability {}: mark point ({:.1}, {:.1}) px, edge point ({:.1}, {:.1}) px, d_offline {:.2} px", r.model, r.grip_px[0], r.grip_px[1], r.p4_px[0], r.p4_px[1], r.d_offline_px);
+            progress.note(&format!("stability {}: mark point ({:.1}, {:.1}) px, edge point ({:.1}, {:.1}) px, d_offline {:.2} px", r.model, r.grip_px[0], r.grip_px[1], r.p4_px[0], r.p4_px[1], r.d_offline_px));
         }
         fs::write(out.join("stability.json"), serde_json::to_string_pretty(&rows)?).with_context(|| format!("cannot write {}", out.join("stability.json").display()))?;
     }
@@ -123,6 +129,7 @@ pub fn run_scenario(scenario: &Scenario, options: PipelineOptions, out: &Path, p
     let mut jsonl = BufWriter::new(File::create(&jsonl_path).with_context(|| format!("cannot create {}", jsonl_path.display()))?);
     let (mut records, mut walls) = (Vec::new(), Vec::new());
     let mut successes_drawn = 0;
+    let mut successes = 0;
     for first in (0..u64::from(scenario.spec.trials)).step_by(scenario.spec.consecutive_loads.max(1) as usize) {
         for run in twin.run_group(first)? {
             let index = run.record.trial;
@@ -137,13 +144,16 @@ pub fn run_scenario(scenario: &Scenario, options: PipelineOptions, out: &Path, p
                 let name = format!("trial-{index:05}-{}.png", run.record.outcome.class.name());
                 overlay::annotate(capture, &run.record, &twin.setup, scenario, twin.model_of(index)).save(renders.join(&name)).with_context(|| format!("cannot write {name}"))?;
             }
-            if progress && !success {
-                eprintln!("trial {index} ({}): {} — {}", run.record.model, run.record.outcome.class.name(), run.record.outcome.cause);
+            if !success {
+                progress.note(&format!("trial {index} ({}): {} — {}", run.record.model, run.record.outcome.class.name(), run.record.outcome.cause));
             }
+            successes += u64::from(success);
             records.push(run.record);
             walls.push(run.wall);
+            progress.update(records.len() as u64, successes);
         }
     }
+    progress.finish();
     let summary = summarise(&scenario.spec.name, &records, &walls, started.elapsed().as_secs_f64(), setup_wall_s, &scenario.spec.acceptance);
     fs::write(out.join("summary.json"), serde_json::to_string_pretty(&summary)?).with_context(|| format!("cannot write {}", out.join("summary.json").display()))?;
     Ok(summary)

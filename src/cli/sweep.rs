@@ -1,12 +1,12 @@
 //! `celltwin sweep SCENARIO...`: many trials over a grid of `--set` values × seeds × scenarios on
 //! several threads, with progress, resumable output, summaries and JUnit for CI.
 
-use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
 
 use anyhow::Context;
-use celltwin::sweep::{self, Axis, ClosedLoop, Plan, Progress, ScenarioSource, Shard, SweepOptions};
+use celltwin::sweep::{self, Axis, ClosedLoop, Plan, ScenarioSource, Shard, SweepError, SweepOptions};
+
+use super::progress::TrialProgress;
 
 /// Arguments of `sweep`.
 #[derive(Debug, clap::Args)]
@@ -40,6 +40,9 @@ pub struct SweepArgs {
     /// Write JUnit XML (one test case per scenario × grid point) to FILE.
     #[arg(long, value_name = "FILE")]
     pub junit: Option<PathBuf>,
+    /// No progress on stderr.
+    #[arg(long, short = 'q')]
+    pub quiet: bool,
 }
 
 /// Plan the grid, run this shard's trials, summarise; exit 1 when an acceptance is not met.
@@ -54,11 +57,20 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<i32> {
     };
     let jobs = args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     anyhow::ensure!(jobs >= 1, "--jobs must be at least 1");
-    eprintln!("sweep: {} grid points × {} seed(s): {} trials; shard {shard}; {jobs} thread(s) → {}", plan.points.len(), plan.seeds, plan.trial_count(), args.out.display());
-    let mut display = ProgressDisplay::new();
-    let stats = sweep::run(&plan, &ClosedLoop::default(), &args.out, &SweepOptions { jobs, shard, resume: args.resume }, &mut |p| display.show(p))
-        .with_context(|| format!("the sweep stopped; the finished trials are in {}, `--resume` continues", args.out.display()))?;
-    display.finish();
+    if !args.quiet {
+        eprintln!("sweep: {} grid points × {} seed(s): {} trials; shard {shard}; {jobs} thread(s) → {}", plan.points.len(), plan.seeds, plan.trial_count(), args.out.display());
+    }
+    let mut progress: Option<TrialProgress> = None;
+    let stats = sweep::run(&plan, &ClosedLoop::default(), &args.out, &SweepOptions { jobs, shard, resume: args.resume }, &mut |p| {
+        progress.get_or_insert_with(|| TrialProgress::new("sweep", p.total, args.quiet)).update(p.done, p.done - p.failed)
+    })
+    .map_err(|e| match e {
+        SweepError::Runner { .. } => anyhow::Error::new(e).context(format!("the sweep stopped; the finished trials are in {}, `--resume` continues", args.out.display())),
+        other => other.into(),
+    })?;
+    if let Some(p) = &mut progress {
+        p.finish();
+    }
     let secs = stats.wall.as_secs_f64();
     println!("{} trials in {secs:.2} s ({:.1} trials/s){}", stats.ran, stats.ran as f64 / secs.max(1e-9), if stats.resumed > 0 { format!(", {} resumed", stats.resumed) } else { String::new() });
     finish(&args.out, args.junit.as_deref())
@@ -80,40 +92,4 @@ pub fn finish(dir: &Path, junit: Option<&Path>) -> anyhow::Result<i32> {
     }
     println!("results in {}", dir.display());
     Ok(if summary.accepted { 0 } else { 1 })
-}
-
-/// Progress on stderr: a redrawn bar with ETA on a terminal, else a plain line every few seconds.
-struct ProgressDisplay {
-    terminal: bool,
-    last: Option<Instant>,
-}
-
-impl ProgressDisplay {
-    fn new() -> ProgressDisplay {
-        ProgressDisplay { terminal: std::io::stderr().is_terminal(), last: None }
-    }
-
-    fn show(&mut self, p: &Progress) {
-        let every = if self.terminal { Duration::from_millis(100) } else { Duration::from_secs(5) };
-        if p.done < p.total && self.last.is_some_and(|t| t.elapsed() < every) {
-            return;
-        }
-        self.last = Some(Instant::now());
-        let rate = p.done as f64 / p.elapsed.as_secs_f64().max(1e-9);
-        let eta = p.eta().map_or("?".to_string(), |d| format!("{:.0} s", d.as_secs_f64()));
-        let line = format!("{}/{} trials, {:.1} trials/s, ETA {eta}, {} failed", p.done, p.total, rate, p.failed);
-        let mut err = std::io::stderr().lock();
-        if self.terminal {
-            let filled = (30 * p.done).checked_div(p.total).unwrap_or(30) as usize;
-            let _ = write!(err, "\r[{}{}] {line}\x1b[K", "#".repeat(filled), "-".repeat(30 - filled));
-        } else {
-            let _ = writeln!(err, "sweep: {line}");
-        }
-    }
-
-    fn finish(&self) {
-        if self.terminal && self.last.is_some() {
-            eprintln!();
-        }
-    }
 }
