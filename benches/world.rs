@@ -11,7 +11,8 @@
 use std::time::Instant;
 
 use celltwin::scenario::Scenario;
-use celltwin::world::{CellIo, DT_S, GantryTarget, Station, World};
+use celltwin::port::{ArmIo, CellIo, GantryTarget, Station};
+use celltwin::world::{DT_S, World};
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 
 const STEPS_PER_S: u64 = (1.0 / DT_S) as u64;

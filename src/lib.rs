@@ -2,13 +2,15 @@
 //!
 //! The modules follow the data flow (see ARCHITECTURE.md):
 //! `scenario` → `world` → `render` → `vision` / `calib` / `grasp` → (control, trial, metrics)
-//! → `sweep` (many trials) → `report`.
+//! → `sweep` (many trials) → `report`. `port` holds the commands and observations that `world`
+//! and `control` exchange, so that the pipeline never names `world`.
 
 pub mod calib;
 pub mod control;
 pub mod geom;
 pub mod grasp;
 pub mod metrics;
+pub mod port;
 pub mod render;
 pub mod report;
 pub mod scenario;

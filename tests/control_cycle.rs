@@ -7,7 +7,8 @@ use std::sync::OnceLock;
 use celltwin::control::{Camera, ControlError, CycleFault, LoadCycle};
 use celltwin::scenario::Scenario;
 use celltwin::trial::{OutcomeClass, PipelineOptions, Twin};
-use celltwin::world::{CameraId, CellIo, GantryTarget, Observation, Station, World, WorldError};
+use celltwin::port::{CameraId, CellIo, CommandError, GantryTarget, Observation, Station};
+use celltwin::world::World;
 use image::GrayImage;
 
 fn twin() -> &'static Twin {
@@ -37,11 +38,8 @@ struct BlindCell<'w> {
 }
 
 impl CellIo for BlindCell<'_> {
-    fn move_gantry(&mut self, target: GantryTarget) -> Result<(), WorldError> {
+    fn move_gantry(&mut self, target: GantryTarget) -> Result<(), CommandError> {
         self.world.port().move_gantry(target)
-    }
-    fn move_arm(&mut self, joints_rad: [f64; 6]) -> Result<(), WorldError> {
-        self.world.port().move_arm(joints_rad)
     }
     fn set_vacuum(&mut self, on: bool) {
         self.world.port().set_vacuum(on);

@@ -1,7 +1,8 @@
 //! Same scenario, seed and commands: bit-identical trajectories.
 
 use celltwin::scenario::Scenario;
-use celltwin::world::{CellIo, GantryTarget, Station, VisualPose, World};
+use celltwin::port::{ArmIo, CellIo, GantryTarget, Station};
+use celltwin::world::{VisualPose, World};
 
 fn run(trial: u64) -> Vec<Vec<VisualPose>> {
     let mut s = Scenario::default_embedded().unwrap();

@@ -1,7 +1,8 @@
 //! The 4-axis gantry: trapezoidal moves under the limits, repeatability, encoders, travel limits.
 
 use celltwin::scenario::Scenario;
-use celltwin::world::{Axis, CellIo, GantryTarget, World, WorldError};
+use celltwin::port::{Axis, CellIo, CommandError, GantryTarget};
+use celltwin::world::World;
 
 fn settle(w: &mut World) -> f64 {
     let t0 = w.time_s();
@@ -67,9 +68,9 @@ fn a_target_outside_the_travel_is_refused_naming_the_axis_and_the_limit() {
         let e = w.port().move_gantry(target).unwrap_err();
         let msg = e.to_string();
         eprintln!("{msg}");
-        assert!(matches!(e, WorldError::OutOfTravel { axis: a, .. } if a == axis), "{e:?}");
+        assert!(matches!(e, CommandError::OutOfTravel { axis: a, .. } if a == axis), "{e:?}");
         assert!(msg.contains(&format!("gantry {axis} ")) && msg.contains(limit) && msg.contains(axis.unit()), "{msg}");
     }
     assert!(w.port().observe().gantry.in_position, "a refused target does not move the gantry");
-    assert!(matches!(w.port().move_gantry(GantryTarget { x_m: f64::NAN, ..ok }), Err(WorldError::NonFinite { .. })));
+    assert!(matches!(w.port().move_gantry(GantryTarget { x_m: f64::NAN, ..ok }), Err(CommandError::NonFinite { .. })));
 }

@@ -3,7 +3,8 @@
 
 use celltwin::scenario::Scenario;
 use celltwin::world::ur5::forward_kinematics;
-use celltwin::world::{CellIo, World, WorldError};
+use celltwin::port::{ArmIo, CellIo, CommandError};
+use celltwin::world::World;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -22,7 +23,7 @@ fn tool0_of_the_multibody_matches_dh_forward_kinematics_for_100_random_joint_vec
     for _ in 0..100 {
         let q: [f64; 6] = std::array::from_fn(|i| rng.random_range(-1.0..1.0) * if i == 2 { 3.0 } else { 6.2 });
         w.set_arm_joints(q).unwrap();
-        let enc = w.port().observe().arm_joints_rad.unwrap();
+        let enc = w.port().observe_arm().unwrap().joints_rad;
         for (a, b) in enc.iter().zip(&q) {
             assert!((a - b).abs() < 1e-5, "encoder {enc:?} vs {q:?}");
         }
@@ -45,7 +46,7 @@ fn the_arm_holds_a_pose_under_gravity_within_one_milliradian() {
     for q in [[0.0, -1.2, 1.0, -1.4, -1.57, 0.0], [1.0, -0.3, -0.5, 0.4, 1.2, -2.0], [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]] {
         w.set_arm_joints(q).unwrap();
         w.run_for(2.0);
-        let enc = w.port().observe().arm_joints_rad.unwrap();
+        let enc = w.port().observe_arm().unwrap().joints_rad;
         let worst = enc.iter().zip(&q).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
         eprintln!("{q:?}: worst joint error after 2 s {:.4} mrad", worst * 1e3);
         assert!(worst < 1e-3, "{enc:?}");
@@ -58,14 +59,14 @@ fn the_arm_follows_joint_targets_and_refuses_ones_past_its_limits() {
     let q = [0.5, -1.0, 0.8, -0.9, -1.2, 0.3];
     w.port().move_arm(q).unwrap();
     w.run_for(3.0);
-    let enc = w.port().observe().arm_joints_rad.unwrap();
+    let enc = w.port().observe_arm().unwrap().joints_rad;
     let worst = enc.iter().zip(&q).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
     eprintln!("after a 3 s move: worst joint error {:.4} mrad", worst * 1e3);
     assert!(worst < 1e-3, "{enc:?}");
     let e = w.port().move_arm([0.0, 0.0, 3.5, 0.0, 0.0, 0.0]).unwrap_err();
-    assert!(matches!(e, WorldError::JointOutOfRange { joint: 3, .. }), "{e}");
+    assert!(matches!(e, CommandError::JointOutOfRange { joint: 3, .. }), "{e}");
     let mut plain = World::for_trial(&Scenario::default_embedded().unwrap(), 0).unwrap();
-    assert_eq!(plain.port().move_arm(q), Err(WorldError::NoArm));
+    assert_eq!(plain.port().move_arm(q), Err(CommandError::NoArm));
 }
 
 #[test]

@@ -22,7 +22,7 @@ use super::{CellHardware, ControlError, FramePlan};
 use crate::calib::PixelToRobot;
 use crate::scenario::ScenarioFile;
 use crate::vision::{self, LocateParams, OfflineParams, PointPx};
-use crate::world::{CameraId, GantryTarget, NOZZLES, Observation, Station};
+use crate::port::{CameraId, GantryTarget, NOZZLES, Observation, Station};
 
 /// How far the cups are pressed onto the frame's top face at the pick, mm (within the bellows'
 /// stroke).

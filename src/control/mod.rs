@@ -1,7 +1,7 @@
 //! The cell controller of seed 000 (§3.4 Figure 3, §4.5): the loading cycle as a state machine
 //! driven by IO signals, the guidance math of eqs. 12–18 and the offline changeover.
 //!
-//! `control` is pipeline. It reaches the cell only through [`crate::world::CellIo`] (commands,
+//! `control` is pipeline. It reaches the cell only through [`crate::port::CellIo`] (commands,
 //! IO signals, encoder readings, time) and a [`Camera`] that returns plain images; it knows the
 //! scenario's nominal specs and its own calibration and plans. Nothing here can name a body's true
 //! pose: the hardware it is handed is a trait object with no such method.
@@ -23,7 +23,7 @@ pub use changeover::{FramePlan, FramePlanSummary, pixel_calibration, plan_frame}
 pub use cycle::{CellConfig, CellSetup, CycleFault, CycleReport, Guidance, LoadCycle, LocateMethod, PoseMm, StageWall};
 pub use guidance::{Compensation, MarkOffset};
 
-use crate::world::{CameraId, CellIo};
+use crate::port::{CameraId, CellIo};
 
 /// Errors of the controller: a stage it depends on failed in a way no cycle can recover from.
 #[derive(Debug, thiserror::Error)]

@@ -18,7 +18,8 @@ use crate::calib::{ActiveCalibration, ActiveStation, NinePointFit, OutlierRule, 
 use crate::control::{self, ControlError};
 use crate::scenario::{NinePointProcedure, Scenario};
 use crate::vision::{OfflineParams, analyze};
-use crate::world::{CellIo, GantryTarget, World};
+use crate::port::{CellIo, GantryTarget};
+use crate::world::World;
 
 /// Photos taken for the offline pixel calibration (Table 8 has ten).
 pub const PIXEL_CALIBRATION_PHOTOS: usize = 10;

@@ -26,7 +26,8 @@ use crate::control::{self, Camera, CellSetup, Compensation, ControlError, CycleF
 use crate::grasp::SearchMode;
 use crate::render::{Camera as RenderCamera, RendererPool, RingLight};
 use crate::scenario::Scenario;
-use crate::world::{CameraId, CellIo, FrameId, GantryTarget, Observation, PalletId, Station, World, WorldError};
+use crate::port::{CameraId, CellIo, CommandError, GantryTarget, Observation, Station};
+use crate::world::{FrameId, PalletId, World, WorldError};
 use calibrate::{NinePointRun, offline_pose};
 use imaging::{Imaging, tool_camera};
 
@@ -78,6 +79,12 @@ pub enum TrialError {
         /// What it waited for.
         what: String,
     },
+}
+
+impl From<CommandError> for TrialError {
+    fn from(e: CommandError) -> Self {
+        TrialError::World(e.into())
+    }
 }
 
 /// The cell's calibrations as the twin performed them.
@@ -325,11 +332,8 @@ impl TrialCell<'_> {
 }
 
 impl CellIo for TrialCell<'_> {
-    fn move_gantry(&mut self, target: GantryTarget) -> Result<(), WorldError> {
+    fn move_gantry(&mut self, target: GantryTarget) -> Result<(), CommandError> {
         self.world.port().move_gantry(target)
-    }
-    fn move_arm(&mut self, joints_rad: [f64; 6]) -> Result<(), WorldError> {
-        self.world.port().move_arm(joints_rad)
     }
     fn set_vacuum(&mut self, on: bool) {
         if on && self.frame_at_pick.is_none() {

@@ -7,6 +7,7 @@ use rapier3d::prelude::*;
 
 use super::part::PalletBody;
 use super::to_pose;
+use crate::port::StationSignals;
 use crate::scenario::ScenarioFile;
 
 /// Belt slab thickness below its surface, m.
@@ -79,26 +80,6 @@ impl PhysicsHooks for BeltHooks {
             }
         }
     }
-}
-
-/// One of the conveyor's two stations.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Station {
-    /// Where a full pallet is stopped for the robot to pick from (seed 000: the loading station).
-    Loading,
-    /// Downstream, where the emptied pallet waits for discharge.
-    Unloading,
-}
-
-/// The IO signals of one station.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct StationSignals {
-    /// The photo-eye's beam is interrupted: a pallet is at the station.
-    pub pallet_present: bool,
-    /// The clamp is closed on a pallet (it is held still relative to the belt).
-    pub clamped: bool,
-    /// The stopper blade is up.
-    pub stopper_up: bool,
 }
 
 /// A station's devices and their state.

@@ -7,67 +7,14 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rapier3d::prelude::*;
 
-use super::{WorldError, to_pose};
+use super::to_pose;
+use crate::port::{Axis, CommandError, GantryReading, GantryTarget};
 use crate::scenario;
 
 /// Encoder resolution of the linear axes, m.
 const LINEAR_COUNT_M: f64 = 1e-6;
 /// Encoder resolution of the R axis, rad.
 const ROTARY_COUNT_RAD: f64 = 1e-5;
-
-/// A gantry axis.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Axis {
-    /// Along the conveyor.
-    X,
-    /// Across the conveyor.
-    Y,
-    /// Vertical stroke, 0 at the top, positive downward.
-    Z,
-    /// Rotation of the head about the vertical.
-    R,
-}
-
-impl Axis {
-    /// The unit the axis' limits are written in (scenario units).
-    pub fn unit(self) -> &'static str {
-        if self == Axis::R { "deg" } else { "mm" }
-    }
-}
-
-impl std::fmt::Display for Axis {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            Axis::X => "X",
-            Axis::Y => "Y",
-            Axis::Z => "Z",
-            Axis::R => "R",
-        })
-    }
-}
-
-/// A commanded gantry pose in axis coordinates (SI): x and y of the TCP in the cell frame, the Z
-/// stroke (0 at the top, positive down) and the head's rotation R about the vertical.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct GantryTarget {
-    /// X, m.
-    pub x_m: f64,
-    /// Y, m.
-    pub y_m: f64,
-    /// Z stroke, m (0 at the top, positive down).
-    pub z_m: f64,
-    /// R, rad.
-    pub r_rad: f64,
-}
-
-/// What the gantry's encoders and its in-position signal report.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct GantryReading {
-    /// Axis positions as the encoders count them (quantised), in [`GantryTarget`]'s coordinates.
-    pub position: GantryTarget,
-    /// All axes have finished their last move.
-    pub in_position: bool,
-}
 
 /// A one-axis motion: piecewise-constant acceleration segments from a start state.
 #[derive(Debug, Clone)]
@@ -195,16 +142,16 @@ impl Gantry {
 
     /// Start a move to `target` at time `t`; refused (and nothing changes) if any axis' target is
     /// outside its travel or not finite.
-    pub(crate) fn command(&mut self, target: GantryTarget, t: f64, rng: &mut ChaCha8Rng) -> Result<(), WorldError> {
+    pub(crate) fn command(&mut self, target: GantryTarget, t: f64, rng: &mut ChaCha8Rng) -> Result<(), CommandError> {
         let goal = [target.x_m, target.y_m, target.z_m, target.r_rad];
         for (i, axis) in [Axis::X, Axis::Y, Axis::Z, Axis::R].into_iter().enumerate() {
             if !goal[i].is_finite() {
-                return Err(WorldError::NonFinite { what: "gantry target" });
+                return Err(CommandError::NonFinite { what: "gantry target" });
             }
             let [lo, hi] = self.limits[i];
             if goal[i] < lo || goal[i] > hi {
                 let k = if axis == Axis::R { 180.0 / std::f64::consts::PI } else { 1e3 };
-                return Err(WorldError::OutOfTravel { axis, target: goal[i] * k, min: lo * k, max: hi * k });
+                return Err(CommandError::OutOfTravel { axis, target: goal[i] * k, min: lo * k, max: hi * k });
             }
         }
         let offset_now = self.offset(t);

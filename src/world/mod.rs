@@ -4,8 +4,8 @@
 //! the scenario asks for it, the UR5 of seed 001.
 //!
 //! Two doors lead in, and only one of them to the truth:
-//! - [`World::port`] gives a [`CellPort`], the pipeline's narrow interface (the [`CellIo`] trait):
-//!   commands in, IO signals / encoder readings / time out. It holds the world privately and has
+//! - [`World::port`] gives a [`CellPort`], the pipeline's narrow interface (the [`CellIo`] and
+//!   [`ArmIo`] traits of [`crate::port`]): commands in, IO signals / encoder readings / time out. It holds the world privately and has
 //!   no method that returns a body pose, so code that is handed a `&mut dyn CellIo` cannot read one.
 //! - [`World::truth`] and [`World::visual_poses`] give the ground truth for `trial`, `metrics` and
 //!   the renderer.
@@ -29,10 +29,9 @@ use rapier3d::prelude::*;
 
 use crate::scenario::{CellKind, Scenario};
 
-pub use conveyor::{Station, StationSignals};
-pub use gantry::{Axis, GantryReading, GantryTarget};
-pub use port::{CameraId, CameraTrigger, CellIo, CellPort, IoSignals, Observation};
-pub use suction::{NOZZLES, SealState};
+pub use crate::port::{ArmIo, ArmObservation, Axis, CameraId, CellIo, CommandError, GantryReading, GantryTarget, IoSignals, NOZZLES, Observation, Station, StationSignals};
+pub use port::{CameraTrigger, CellPort};
+pub use suction::SealState;
 pub use truth::{FrameTruth, PalletTruth, Truth, VisualPose, VisualTag};
 
 /// The fixed simulation step, s (240 Hz).
@@ -43,19 +42,10 @@ pub const GRAVITY_M_S2: f64 = 9.81;
 /// Errors of the world: bad commands and bad models, never a panic.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum WorldError {
-    /// A gantry target outside the axis' travel. Linear axes in mm, R in degrees.
-    #[error("gantry {axis} target {target:.3} {unit} is outside the travel [{min}, {max}] {unit}", unit = axis.unit())]
-    OutOfTravel {
-        /// The axis.
-        axis: Axis,
-        /// The refused target (mm, or degrees for R).
-        target: f64,
-        /// The travel's lower limit (mm, or degrees for R).
-        min: f64,
-        /// The travel's upper limit (mm, or degrees for R).
-        max: f64,
-    },
-    /// A command value that is not a finite number.
+    /// The cell refused a command.
+    #[error(transparent)]
+    Command(#[from] CommandError),
+    /// A value given to the world (a pallet position, a belt speed) that is not finite.
     #[error("{what} is not finite")]
     NonFinite {
         /// Which value.
@@ -102,21 +92,6 @@ pub enum WorldError {
     Clamped {
         /// The pallet's id.
         pallet: usize,
-    },
-    /// An arm command while the scenario has no UR5.
-    #[error("the cell has no UR5 (ur5.enabled = false)")]
-    NoArm,
-    /// A UR5 joint target outside its limits.
-    #[error("UR5 joint {joint} target {target_deg:.2}° is outside its limits [{min_deg:.1}, {max_deg:.1}]°")]
-    JointOutOfRange {
-        /// Joint number, 1–6.
-        joint: usize,
-        /// The refused target, degrees.
-        target_deg: f64,
-        /// Lower limit, degrees.
-        min_deg: f64,
-        /// Upper limit, degrees.
-        max_deg: f64,
     },
 }
 
@@ -310,7 +285,7 @@ impl World {
 
     /// Put the UR5 at joint angles `q` (rad) at rest, its motors holding them (scenario setup).
     pub fn set_arm_joints(&mut self, q: [f64; 6]) -> Result<(), WorldError> {
-        self.arm.as_mut().ok_or(WorldError::NoArm)?.teleport(&mut self.phys, q)
+        self.arm.as_mut().ok_or(CommandError::NoArm)?.teleport(&mut self.phys, q)
     }
 
     /// The UR5 base's pose in the cell frame (its DH base frame), if mounted.

@@ -1,21 +1,10 @@
-//! The pipeline's narrow interface to the cell: commands in, observations out — what a real cell's
-//! controller exchanges with its PLC, drives and cameras. Nothing here returns a body pose: the
-//! port holds the world in a private field and every method either issues a command or returns
-//! IO signals, encoder counts or the time. Code handed a `&mut dyn CellIo` cannot reach the truth.
+//! The world's side of the pipeline's narrow interface ([`crate::port`]): commands in,
+//! observations out. Nothing here returns a body pose: the port holds the world in a private
+//! field and every method either issues a command or returns IO signals, encoder counts or the
+//! time. Code handed a `&mut dyn CellIo` (or `&mut dyn ArmIo`) cannot reach the truth.
 
-use super::conveyor::{Station, StationSignals};
-use super::gantry::{GantryReading, GantryTarget};
-use super::suction::NOZZLES;
-use super::{World, WorldError};
-
-/// Which camera a trigger fires.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum CameraId {
-    /// The online camera on the gantry's tool.
-    Online,
-    /// The offline camera over the changeover station.
-    Offline,
-}
+use super::World;
+use crate::port::{ArmIo, ArmObservation, CameraId, CellIo, CommandError, GantryTarget, IoSignals, Observation, Station};
 
 /// A camera trigger the pipeline issued; the trial renders it from the poses at `time_s`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -26,54 +15,6 @@ pub struct CameraTrigger {
     pub time_s: f64,
     /// Whether the ring light was on.
     pub light_on: bool,
-}
-
-/// The cell's digital IO.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct IoSignals {
-    /// The loading station's photo-eye, clamp and stopper.
-    pub loading: StationSignals,
-    /// The unloading station's.
-    pub unloading: StationSignals,
-    /// The vacuum valve is open.
-    pub vacuum_on: bool,
-    /// Each nozzle's vacuum switch: its cup has sealed.
-    pub vacuum_ok: [bool; NOZZLES],
-    /// The ring light is on.
-    pub light_on: bool,
-}
-
-/// Everything the pipeline may observe at one instant.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Observation {
-    /// Simulated time, s.
-    pub time_s: f64,
-    /// The IO signals.
-    pub io: IoSignals,
-    /// The gantry's encoders.
-    pub gantry: GantryReading,
-    /// The UR5's joint encoders, rad (if the cell has the arm).
-    pub arm_joints_rad: Option<[f64; 6]>,
-}
-
-/// The commands and observations of a cell, as the pipeline sees it.
-pub trait CellIo {
-    /// Start a gantry move to `target` (refused outside the travel).
-    fn move_gantry(&mut self, target: GantryTarget) -> Result<(), WorldError>;
-    /// Set the UR5's joint position targets, rad (refused outside the joint limits).
-    fn move_arm(&mut self, joints_rad: [f64; 6]) -> Result<(), WorldError>;
-    /// Open or close the vacuum valve.
-    fn set_vacuum(&mut self, on: bool);
-    /// Close or open a station's pallet clamp.
-    fn set_clamp(&mut self, station: Station, closed: bool);
-    /// Raise or lower a station's stopper.
-    fn set_stopper(&mut self, station: Station, up: bool);
-    /// Switch the ring light.
-    fn set_light(&mut self, on: bool);
-    /// Fire a camera now.
-    fn trigger_camera(&mut self, camera: CameraId);
-    /// Read the IO, the encoders and the time.
-    fn observe(&self) -> Observation;
 }
 
 /// The port to a [`World`]: the only [`CellIo`] implementation. It borrows the world privately,
@@ -102,13 +43,9 @@ fn station_index(s: Station) -> usize {
 }
 
 impl CellIo for CellPort<'_> {
-    fn move_gantry(&mut self, target: GantryTarget) -> Result<(), WorldError> {
+    fn move_gantry(&mut self, target: GantryTarget) -> Result<(), CommandError> {
         let w = &mut *self.world;
         w.gantry.command(target, w.time_s, &mut w.rng)
-    }
-
-    fn move_arm(&mut self, joints_rad: [f64; 6]) -> Result<(), WorldError> {
-        self.world.arm.as_mut().ok_or(WorldError::NoArm)?.set_targets(joints_rad)
     }
 
     fn set_vacuum(&mut self, on: bool) {
@@ -140,6 +77,16 @@ impl CellIo for CellPort<'_> {
     }
 }
 
+impl ArmIo for CellPort<'_> {
+    fn move_arm(&mut self, joints_rad: [f64; 6]) -> Result<(), CommandError> {
+        self.world.arm.as_mut().ok_or(CommandError::NoArm)?.set_targets(joints_rad)
+    }
+
+    fn observe_arm(&self) -> Result<ArmObservation, CommandError> {
+        self.world.observe_arm()
+    }
+}
+
 impl World {
     /// What the port's [`CellIo::observe`] reads: IO signals, encoder readings and the time —
     /// no pose. Offered on `&World` so adapters around the port need not cache it.
@@ -155,7 +102,12 @@ impl World {
                 light_on: w.light_on,
             },
             gantry: w.gantry.reading(w.time_s),
-            arm_joints_rad: w.arm.as_ref().map(|a| a.joint_positions(&w.phys)),
         }
+    }
+
+    /// What the port's [`ArmIo::observe_arm`] reads: the arm's encoders and the time.
+    pub fn observe_arm(&self) -> Result<ArmObservation, CommandError> {
+        let arm = self.arm.as_ref().ok_or(CommandError::NoArm)?;
+        Ok(ArmObservation { time_s: self.time_s, joints_rad: arm.joint_positions(&self.phys) })
     }
 }

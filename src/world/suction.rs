@@ -19,10 +19,9 @@ use rapier3d::prelude::*;
 use super::gantry::HeadMotion;
 use super::part::FrameBody;
 use super::{FrameId, GRAVITY_M_S2, to_iso, to_pose};
+use crate::port::NOZZLES;
 use crate::scenario;
 
-/// The number of nozzles.
-pub const NOZZLES: usize = 4;
 /// Sample points per cup disk.
 const SAMPLES: usize = 128;
 /// How far a cup's bellows let it be pressed up (the seal still forms), m.

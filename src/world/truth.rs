@@ -3,9 +3,9 @@
 
 use nalgebra::Isometry3;
 
-use super::conveyor::Station;
 use super::suction::SealState;
 use super::{FrameId, PalletId, World, part, to_iso};
+use crate::port::Station;
 
 /// A frame resting within this height of the fixture's surface counts as placed, m.
 const PLACED_HEIGHT_TOL_M: f64 = 5e-4;

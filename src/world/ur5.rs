@@ -10,6 +10,7 @@ use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
 use super::gantry::HeadMotion;
 use super::suction::Carrier;
 use super::{DT_S, WorldError, to_iso, to_pose};
+use crate::port::CommandError;
 use crate::scenario;
 
 /// The UR5 URDF the world mounts.
@@ -143,13 +144,13 @@ impl Ur5Arm {
     }
 
     /// Set the joint position targets (checked against the URDF's limits).
-    pub(crate) fn set_targets(&mut self, q: [f64; 6]) -> Result<(), WorldError> {
+    pub(crate) fn set_targets(&mut self, q: [f64; 6]) -> Result<(), CommandError> {
         for (i, (&v, [lo, hi])) in q.iter().zip(self.limits).enumerate() {
             if !v.is_finite() {
-                return Err(WorldError::NonFinite { what: "UR5 joint target" });
+                return Err(CommandError::NonFinite { what: "UR5 joint target" });
             }
             if v < lo || v > hi {
-                return Err(WorldError::JointOutOfRange { joint: i + 1, target_deg: v.to_degrees(), min_deg: lo.to_degrees(), max_deg: hi.to_degrees() });
+                return Err(CommandError::JointOutOfRange { joint: i + 1, target_deg: v.to_degrees(), min_deg: lo.to_degrees(), max_deg: hi.to_degrees() });
             }
         }
         self.targets = q;
@@ -183,8 +184,8 @@ impl Ur5Arm {
     pub(crate) fn teleport(&mut self, phys: &mut PhysicsWorld, q: [f64; 6]) -> Result<(), WorldError> {
         self.set_targets(q)?;
         let now = self.joint_positions(phys);
-        let ids: Vec<usize> = self.joints.iter().map(|h| phys.multibody_joints.get(*h).map(|(_, id)| id)).collect::<Option<_>>().ok_or(WorldError::NoArm)?;
-        let (mb, _) = phys.multibody_joints.get_mut(self.joints[0]).ok_or(WorldError::NoArm)?;
+        let ids: Vec<usize> = self.joints.iter().map(|h| phys.multibody_joints.get(*h).map(|(_, id)| id)).collect::<Option<_>>().ok_or(CommandError::NoArm)?;
+        let (mb, _) = phys.multibody_joints.get_mut(self.joints[0]).ok_or(CommandError::NoArm)?;
         let mut disp: Vec<Real> = vec![0.0; mb.ndofs()];
         for (i, id) in ids.into_iter().enumerate() {
             if let Some(l) = mb.link(id) {
