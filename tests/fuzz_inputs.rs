@@ -69,6 +69,9 @@ fn hostile_toml() -> impl Strategy<Value = toml::Value> {
     ]
 }
 
+/// What one duplication may add to a document, bytes of TOML.
+const MAX_GROWTH_BYTES: usize = 1 << 20;
+
 /// One change to a TOML document, at its `pick`-th leaf (modulo the number of leaves).
 #[derive(Debug, Clone)]
 enum TomlMutation {
@@ -161,7 +164,9 @@ fn mutate_toml(text: &str, mutations: &[TomlMutation]) -> String {
                 if let Some(toml::Value::Array(a)) = toml_at(&mut doc, &path)
                     && let Some(first) = a.first().cloned()
                 {
-                    a.extend(std::iter::repeat_n(first, *n));
+                    // Keep a case's file within a few MB (the readers' memory grows with it).
+                    let n = (*n).min(MAX_GROWTH_BYTES / first.to_string().len().max(1));
+                    a.extend(std::iter::repeat_n(first, n));
                 }
             }
         }
@@ -922,6 +927,18 @@ fn a_drawing_dated_1e300_days_is_an_error_not_a_panic() {
     binary[name + 12..name + 20].copy_from_slice(&1e300f64.to_le_bytes());
     let e = parse_bytes(Path::new("dated-binary.dxf"), &binary, &DxfOptions::default()).unwrap_err().to_string();
     assert!(e.starts_with("dated-binary.dxf") && e.contains("could not read"), "{e}");
+}
+
+/// Found by `scenario_toml_…` (nightly): a scenario whose `frames` names a file that does not
+/// exist gave an error naming only that file, not the scenario and the line that names it.
+#[test]
+fn a_scenario_naming_a_missing_frame_model_names_its_own_line() {
+    let path = root().join("scenarios/default.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let frames = text.lines().position(|l| l.starts_with("frames")).unwrap();
+    let text: String = text.lines().enumerate().map(|(i, l)| if i == frames { "frames = [\"/&\"]\n".to_string() } else { format!("{l}\n") }).collect();
+    let e = Scenario::parse(&path, &text, &root().join("scenarios")).unwrap_err().to_string();
+    assert!(e.starts_with(&format!("{}:{}: field `frames[0]`", path.display(), frames + 1)) && e.contains("/&"), "{e}");
 }
 
 #[test]

@@ -139,8 +139,9 @@ impl SourceText<'_> {
     }
 }
 
-/// The largest input file read, bytes: far beyond any scenario, frame model or drawing.
-pub const MAX_INPUT_BYTES: u64 = 256 << 20;
+/// The largest input file read, bytes: far beyond any scenario, frame model or drawing (a phone
+/// frame's DXF is a few MB), and small enough that parsing it stays within a few GB of memory.
+pub const MAX_INPUT_BYTES: u64 = 64 << 20;
 
 /// Read a file's bytes: a regular file (not a directory, nor a device that reads forever) of at
 /// most [`MAX_INPUT_BYTES`].

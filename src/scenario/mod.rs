@@ -530,8 +530,13 @@ impl Scenario {
         let spec: ScenarioFile = src.parse()?;
         validate(&src, &spec)?;
         let mut frames = Vec::with_capacity(spec.frames.len());
-        for name in &spec.frames {
-            frames.push(FrameModel::load(&resolve_frame(name, base_dir))?);
+        for (i, name) in spec.frames.iter().enumerate() {
+            // A frame model that cannot be read is the scenario's mistake: name its line.
+            let model = FrameModel::load(&resolve_frame(name, base_dir)).map_err(|e| match e {
+                InputError::Io { path, error } => src.invalid(format!("frames[{i}]"), format!("cannot read the frame model {}: {error}", path.display()), "a frame model: a name in assets/frames, or a .toml or .dxf path relative to the scenario"),
+                other => other,
+            })?;
+            frames.push(model);
         }
         Ok(Scenario { source: path.to_path_buf(), spec, frames })
     }
