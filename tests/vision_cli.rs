@@ -21,7 +21,13 @@ fn analyze_prints_px_mm_and_timing_and_writes_a_template_that_locate_uses() {
     let template = dir.path().join("template.json");
     let d = OFFLINE_MM_PER_PX.to_string();
     let online = ONLINE_MM_PER_PX.to_string();
-    let out = celltwin(&["analyze", "--image", path_str(&photo), "--mm-per-px", &d, "--json", "--template-out", path_str(&template), "--online-mm-per-px", &online]);
+    // Without the frame model there is only the rectangle, and no template.
+    let out = celltwin(&["analyze", "--image", path_str(&photo), "--mm-per-px", &d, "--template-out", path_str(&template), "--online-mm-per-px", &online]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("frame model"), "{}", String::from_utf8_lossy(&out.stderr));
+    let model = dir.path().join("frame.toml");
+    std::fs::write(&model, offline_scene([0.0, 0.0], 0.0, 0.0, 0).model_file("synthetic", OFFLINE_MM_PER_PX)).unwrap();
+    let out = celltwin(&["analyze", "--image", path_str(&photo), "--model", path_str(&model), "--mm-per-px", &d, "--json", "--template-out", path_str(&template), "--online-mm-per-px", &online]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!((v["outline"]["center_px"][0].as_f64().unwrap() - 1296.0).abs() < 0.05);
@@ -31,6 +37,9 @@ fn analyze_prints_px_mm_and_timing_and_writes_a_template_that_locate_uses() {
     assert_eq!(v["holes"].as_array().unwrap().len(), 12);
     assert!(v["holes"][0]["radius_px"].is_number() && v["holes"][0]["area_px2"].is_number());
     assert!((v["outline_mm"]["length_mm"].as_f64().unwrap() - 1720.0 * OFFLINE_MM_PER_PX).abs() < 0.01);
+    // The frame's pose: its model's origin (the scene's centre) and +x axis.
+    assert!((v["frame"]["origin_px"][0].as_f64().unwrap() - 1296.0).abs() < 0.05 && (v["frame"]["origin_px"][1].as_f64().unwrap() - 972.0).abs() < 0.05);
+    assert!((v["frame"]["axis_deg"].as_f64().unwrap() + 6.0).abs() < 0.02);
     assert!(v["holes_mm"][0]["radius_mm"].is_number());
     for stage in ["blur", "threshold", "close", "contours", "rectangle", "circles", "total"] {
         assert!(v["timing_ms"][stage].is_number(), "timing of {stage}");

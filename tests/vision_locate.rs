@@ -4,14 +4,17 @@
 use std::sync::OnceLock;
 
 use celltwin::vision::synth::{offline_scene, online_scene, OFFLINE_MM_PER_PX, ONLINE_MM_PER_PX};
-use celltwin::vision::{analyze, locate, LocateParams, OfflineParams, Template, VisionError};
+use celltwin::vision::{analyze_frame, locate, LocateParams, ModelFit, OfflineParams, OutlineModel, Template, TurnCheck, VisionError};
 use image::GrayImage;
 
 fn template() -> &'static Template {
     static T: OnceLock<Template> = OnceLock::new();
     T.get_or_init(|| {
-        let offline = analyze(&offline_scene([1296.0, 972.0], -4.0, 3.0, 77).render(), &OfflineParams::default()).unwrap();
-        Template::from_outline(&offline.outline, OFFLINE_MM_PER_PX, ONLINE_MM_PER_PX, 900.0).unwrap()
+        let scene = offline_scene([1296.0, 972.0], -4.0, 3.0, 77);
+        let model = OutlineModel::new(&scene.outline_mm(OFFLINE_MM_PER_PX)).unwrap();
+        let holes = scene.holes_mm(OFFLINE_MM_PER_PX);
+        let offline = analyze_frame(&scene.render(), &ModelFit { model: &model, px_per_mm: None, turn: TurnCheck::Holes(&holes) }, &OfflineParams::default()).unwrap();
+        Template::from_offline(&offline, &model, ONLINE_MM_PER_PX, 900.0).unwrap()
     })
 }
 
@@ -64,10 +67,11 @@ fn template_round_trips_through_json_and_bad_files_are_refused() {
     let path = dir.path().join("t.json");
     template().save(&path).unwrap();
     let loaded = Template::load(&path).unwrap();
-    assert_eq!(loaded.points.len(), template().points.len());
+    assert_eq!(loaded.points().len(), template().points().len());
+    assert_eq!(loaded.holes_mm().len(), template().holes_mm().len());
     // serde_json parses floats to within an ulp or so, not always bit-exact.
-    let worst = loaded.points.iter().zip(&template().points).map(|(a, b)| (a[0] - b[0]).abs().max((a[1] - b[1]).abs())).fold(0.0, f64::max);
-    assert!(worst < 1e-9 && (loaded.corner_radius_px - template().corner_radius_px).abs() < 1e-9);
+    let worst = loaded.points().iter().zip(template().points()).map(|(a, b)| (a[0] - b[0]).abs().max((a[1] - b[1]).abs())).fold(0.0, f64::max);
+    assert!(worst < 1e-9);
     std::fs::write(&path, "{\"mm_per_px\": 0.04").unwrap();
     assert!(matches!(Template::load(&path), Err(VisionError::BadTemplate { .. })));
 }

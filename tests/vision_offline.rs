@@ -135,10 +135,13 @@ fn steep_and_diagonal_poses_keep_the_long_side_angle() {
 
 #[test]
 fn random_images_give_results_or_errors_never_panics() {
-    use celltwin::vision::{locate, LocateParams, Template};
+    use celltwin::geom::{P2, Polygon};
+    use celltwin::vision::{locate, locate_outline, LocateParams, OutlineModel, Template};
     use rand::{Rng, SeedableRng};
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(31);
-    let template = Template { mm_per_px: 0.04, corner_radius_px: 10.0, points: (0..40).map(|i| [-(i as f64), 0.0]).collect() };
+    let square = Polygon::new(vec![P2::new(-2.0, -1.0), P2::new(2.0, -1.0), P2::new(2.0, 1.0), P2::new(-2.0, 1.0)]);
+    let hole = Polygon::new(vec![P2::new(0.5, -0.3), P2::new(1.2, -0.3), P2::new(1.2, 0.3), P2::new(0.5, 0.3)]);
+    let template = Template::new(OutlineModel::new(&square).unwrap(), vec![hole], 0.04, 300.0).unwrap();
     for _ in 0..300 {
         let (w, h) = (rng.random_range(1..200u32), rng.random_range(1..150u32));
         let blocks: Vec<(u32, u32, u32, u32, u8)> = (0..rng.random_range(0..6))
@@ -155,5 +158,6 @@ fn random_images_give_results_or_errors_never_panics() {
         });
         let _ = analyze(&img, &OfflineParams::default());
         let _ = locate(&img, &template, &LocateParams::default());
+        let _ = locate_outline(&img, &template, &LocateParams::default());
     }
 }

@@ -1,21 +1,23 @@
-//! `celltwin analyze`: the changeover tool. Measures a frame — a photo (`--image`) or a frame
-//! model rendered by the twin's offline camera (`--frame`, TOML or DXF) — with `vision`, and,
-//! when the pixel size is known, plans where the four nozzles go (`grasp`), printing JSON with
-//! `--json`, drawing the plan with `--png`, and writing the plan and its online template with
-//! `--plan-out` for the online cell.
+//! `celltwin analyze`: the changeover tool. Measures a frame — a photo (`--image`, with its frame
+//! model `--model` to register) or a frame model rendered by the twin's offline camera
+//! (`--frame`, TOML or DXF) — with `vision`, and, when the pixel size is known, plans where the
+//! four nozzles go (`grasp`), printing JSON with `--json`, drawing the plan with `--png`, and
+//! writing the plan and its online template with `--plan-out` for the online cell. Without a
+//! model the outline is measured as a fitted rectangle, and no template can be made.
 //!
-//! The plan is made from the measurement only, never from the frame model's hole list.
+//! The plan is made from the measurement only, never from the frame model's hole list (which
+//! only tells which end of a frame whose outline looks the same turned by 180° is which).
 
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use celltwin::control::changeover::{TEMPLATE_EXTENT_PX, grasp_input};
+use celltwin::control::changeover::{TEMPLATE_EXTENT_PX, check_turn_distinct, drawing_holes_mm, grasp_input, outline_model};
 use celltwin::grasp::{GraspPlan, NozzleSquare, SearchMode, SearchParams, plan_grasp};
 use celltwin::scenario::{FrameModel, Scenario};
 use celltwin::trial::calibrate::{offline_pose, pixel_calibration};
 use celltwin::trial::imaging::Imaging;
 use celltwin::trial::overlay::polyline;
-use celltwin::vision::{self, OfflineParams, OfflineResult, Template};
+use celltwin::vision::{self, ModelFit, OfflineParams, OfflineResult, OutlineModel, Template, TurnCheck};
 use image::{GrayImage, Rgb};
 use imageproc::drawing::draw_hollow_circle_mut;
 use rand::SeedableRng;
@@ -29,6 +31,11 @@ pub struct AnalyzeArgs {
     /// Grayscale (or colour, converted to luma) photo of the frame on a darker background.
     #[arg(long)]
     pub image: Option<PathBuf>,
+    /// The frame model (TOML, or a DXF drawing in mm) of the `--image` photo, whose outline is
+    /// registered onto it: the frame's pose, and the rectangle figures on the model's bounding
+    /// rectangle. Needed for a template or a plan file.
+    #[arg(long, requires = "image")]
+    pub model: Option<PathBuf>,
     /// A frame model (TOML, or a DXF drawing in mm): the twin renders the offline camera's view
     /// of it, calibrates the pixel size from the drawing's outline (eq. 8) and measures the photo.
     #[arg(long)]
@@ -57,15 +64,15 @@ pub struct AnalyzeArgs {
     /// this directory, for the online cell.
     #[arg(long)]
     pub plan_out: Option<PathBuf>,
-    /// Write only an online template (JSON) of the outline near p4 to this file; needs
-    /// --mm-per-px and --online-mm-per-px.
+    /// Write only an online template (JSON) of the frame model's outline and the measured holes
+    /// to this file; needs the frame model, --mm-per-px and --online-mm-per-px.
     #[arg(long, requires_all = ["mm_per_px", "online_mm_per_px"])]
     pub template_out: Option<PathBuf>,
     /// Pixel size of the online camera the template is scaled to, mm/px (default: the
     /// scenario's online camera as specified).
     #[arg(long)]
     pub online_mm_per_px: Option<f64>,
-    /// Extent of the template around p4, online px.
+    /// How far from p4 the template's search reaches, online px.
     #[arg(long, default_value_t = TEMPLATE_EXTENT_PX)]
     pub template_extent_px: f64,
 }
@@ -81,23 +88,44 @@ pub fn run(args: &AnalyzeArgs) -> anyhow::Result<i32> {
         Some(path) => Scenario::load(path)?,
         None => Scenario::default_embedded()?,
     };
-    let (img, mm_per_px, source) = match (&args.image, &args.frame) {
-        (Some(path), _) => (vision::load_gray(path)?, args.mm_per_px, path.clone()),
+    let (img, mm_per_px, source, model) = match (&args.image, &args.frame) {
+        (Some(path), _) => (vision::load_gray(path)?, args.mm_per_px, path.clone(), args.model.as_deref().map(|m| load_model(m, args)).transpose()?),
         (None, Some(path)) => {
-            let (img, d) = photograph(path, args, &scenario)?;
-            (img, Some(d), path.clone())
+            let model = load_model(path, args)?;
+            let (img, d) = photograph(&model, args, &scenario)?;
+            (img, Some(d), path.clone(), Some(model))
         }
         (None, None) => unreachable!("clap requires --image or --frame"),
     };
-    let result = vision::analyze(&img, &OfflineParams::default())?;
     let online_mm_per_px = args.online_mm_per_px.unwrap_or_else(|| scenario.spec.cameras.online.mm_per_px());
+    let outline = model.as_ref().map(outline_model).transpose()?;
+    let result = match (&model, &outline) {
+        (Some(model), Some(outline)) => {
+            let holes = drawing_holes_mm(model);
+            // A frame that looks the same turned by 180° is measured either way round; the online
+            // cell would refuse it, so no template or plan file is written for it.
+            let turn = match check_turn_distinct(model, online_mm_per_px) {
+                Ok(()) => TurnCheck::Holes(&holes),
+                Err(e) if args.template_out.is_none() && args.plan_out.is_none() => {
+                    eprintln!("warning: {e}");
+                    TurnCheck::Either
+                }
+                Err(e) => return Err(e.into()),
+            };
+            vision::analyze_frame(&img, &ModelFit { model: outline, px_per_mm: None, turn }, &OfflineParams::default())?
+        }
+        _ => vision::analyze(&img, &OfflineParams::default())?,
+    };
     let plan = match mm_per_px {
         Some(d) => Some(plan(&result, d, &scenario, &args.search)?),
         None => None,
     };
+    let template = |outline: Option<&OutlineModel>| -> anyhow::Result<Template> {
+        let outline = outline.context("a template needs the frame model (--frame, or --model with --image)")?;
+        Ok(Template::from_offline(&result, outline, online_mm_per_px, args.template_extent_px)?)
+    };
     if let Some(path) = &args.template_out {
-        let d = mm_per_px.context("--template-out needs the pixel size")?;
-        Template::from_outline(&result.outline, d, online_mm_per_px, args.template_extent_px)?.save(path)?;
+        template(outline.as_ref())?.save(path)?;
     }
     let mut report = report_json(&result, mm_per_px);
     if let (Some(plan), Some(d)) = (&plan, mm_per_px) {
@@ -105,7 +133,7 @@ pub fn run(args: &AnalyzeArgs) -> anyhow::Result<i32> {
     }
     if let Some(dir) = &args.plan_out {
         let (plan, d) = (plan.as_ref().context("--plan-out needs the pixel size (--mm-per-px or --frame)")?, mm_per_px.unwrap_or(1.0));
-        write_plan(dir, &report, &result, plan, d, online_mm_per_px, args.template_extent_px)?;
+        write_plan(dir, &report, plan, d, online_mm_per_px, &template(outline.as_ref())?)?;
     }
     if let Some(path) = &args.png {
         let cups = plan.as_ref().zip(mm_per_px).map(|(p, d)| (p, scenario.spec.suction.nozzle_radius_mm / d));
@@ -122,18 +150,22 @@ pub fn run(args: &AnalyzeArgs) -> anyhow::Result<i32> {
     })
 }
 
-/// The offline camera's photo of the frame model at `path` on its stand (a seeded pose from the
-/// scenario's seed), and the pixel size: `--mm-per-px`, or eq. 8 over ten photos against the
-/// drawing's outline.
-fn photograph(path: &Path, args: &AnalyzeArgs, scenario: &Scenario) -> anyhow::Result<(GrayImage, f64)> {
-    let model = if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("dxf")) {
+/// The frame model at `path` (TOML, or DXF with `--thickness-mm`).
+fn load_model(path: &Path, args: &AnalyzeArgs) -> anyhow::Result<FrameModel> {
+    Ok(if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("dxf")) {
         let opts = celltwin::scenario::dxf::DxfOptions { thickness_mm: args.thickness_mm, ..Default::default() };
         celltwin::scenario::dxf::load(path, &opts)?
     } else {
         FrameModel::load(path)?
-    };
+    })
+}
+
+/// The offline camera's photo of the frame model on its stand (a seeded pose from the
+/// scenario's seed), and the pixel size: `--mm-per-px`, or eq. 8 over ten photos against the
+/// drawing's outline.
+fn photograph(model: &FrameModel, args: &AnalyzeArgs, scenario: &Scenario) -> anyhow::Result<(GrayImage, f64)> {
     let mut scenario = scenario.clone();
-    scenario.frames = vec![model];
+    scenario.frames = vec![model.clone()];
     let imaging = Imaging::new(&scenario)?;
     let mut rng = ChaCha8Rng::seed_from_u64(scenario.spec.seed);
     let d = match args.mm_per_px {
@@ -176,10 +208,10 @@ fn grasp_json(p: &GraspPlan, d: f64, scenario: &Scenario) -> Value {
 }
 
 /// `plan.json` (the report with the grasp, and the template's file name) and `template.json`.
-fn write_plan(dir: &Path, report: &Value, result: &OfflineResult, plan: &GraspPlan, d: f64, online_mm_per_px: f64, extent_px: f64) -> anyhow::Result<()> {
+fn write_plan(dir: &Path, report: &Value, plan: &GraspPlan, d: f64, online_mm_per_px: f64, template: &Template) -> anyhow::Result<()> {
     anyhow::ensure!(plan.feasible, "no placement of the nozzles avoids every hole: no plan written");
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    Template::from_outline(&result.outline, d, online_mm_per_px, extent_px)?.save(&dir.join("template.json"))?;
+    template.save(&dir.join("template.json"))?;
     let plan_file = json!({
         "mm_per_px": d,
         "online_mm_per_px": online_mm_per_px,
@@ -268,6 +300,17 @@ fn report_json(r: &OfflineResult, mm_per_px: Option<f64>) -> Value {
         })).collect::<Vec<_>>(),
         "timing_ms": r.timing_ms,
     });
+    if let Some(f) = &r.frame {
+        let reg = &f.registration;
+        report["frame"] = json!({
+            "origin_px": reg.pose.origin_px,
+            "axis_deg": reg.pose.axis_deg,
+            "px_per_mm": reg.pose.px_per_mm,
+            "score": reg.score(),
+            "rms_px": reg.rms_px,
+            "turn": f.turn,
+        });
+    }
     if let Some(d) = mm_per_px {
         let mm = |p: [f64; 2]| [p[0] * d, p[1] * d];
         report["mm_per_px"] = json!(d);

@@ -1,7 +1,11 @@
 //! The offline stage of seed 000 (§4.1–4.2, §4.4): what the cell learns at a changeover from the
 //! offline camera's photos of a new frame model — the pixel calibration (eq. 8, Table 8), the
-//! measured outline and holes, the hole-avoiding grasp plan, Mark0 (eqs. 12–13) and the online
-//! locate template built from the measured outline. Only images and nominal specs go in.
+//! measured pose, outline and holes, the hole-avoiding grasp plan, Mark0 (eqs. 12–13) and the
+//! online locate template. Only images and nominal specs go in: the frame model's drawing gives
+//! the outline that is registered onto the photo (the frame's pose is its model's origin and
+//! +x axis, docs/frame-model.md) and, where the outline looks the same turned by 180°, the hole
+//! layout that tells the photo's turn; the holes that the grasp plan and the online stage use
+//! are the measured ones.
 
 use image::GrayImage;
 use serde::{Deserialize, Serialize};
@@ -9,14 +13,28 @@ use serde::{Deserialize, Serialize};
 use super::ControlError;
 use super::guidance::{MarkOffset, offline_mark};
 use crate::calib::{PixelScale, pixel_scale};
-use crate::geom::{P2, Polygon};
+use crate::geom::{P2, Polygon, Shape};
 use crate::grasp::{GraspInput, GraspPlan, HoleShape, NozzleSquare, OutlineMeasure, SearchMode, SearchParams, plan_grasp};
-use crate::scenario::Suction;
-use crate::vision::{OfflineParams, OfflineResult, PointPx, Template, analyze};
+use crate::scenario::{FrameModel, Suction};
+use crate::vision::register::{OUTLINE_TURN_MARGIN, turn_asymmetry};
+use crate::vision::{ModelFit, OfflineParams, OfflineResult, OutlineModel, PointPx, Template, TurnCheck, analyze_frame};
 
-/// How far from p4 the online template reaches, online px (the corner and about 70 mm of
-/// each side at 0.245 mm/px).
-pub const TEMPLATE_EXTENT_PX: f64 = 300.0;
+/// How far from p4 the online template's search reaches, online px: the whole frame (a
+/// 147 × 72 mm frame is about 660 px across at 0.245 mm/px).
+pub const TEMPLATE_EXTENT_PX: f64 = 1000.0;
+
+/// Chord error of the drawing's arcs in the outline and holes the pipeline uses, m.
+const DRAWING_SAGITTA_M: f64 = 1e-6;
+
+/// A frame model's outline tells its turn by 180° where at least this multiple of what the
+/// online decision needs ([`OUTLINE_TURN_MARGIN`]) lies off its turned copy.
+const TURN_SAFETY: f64 = 2.0;
+
+/// A frame model's holes tell its turn by 180° where the turn moves at least this fraction of
+/// their probes (inside and around them) onto the other kind of ground: far more than the
+/// online decision needs ([`crate::vision::register::MIN_TELLING_PROBES`] points that the image
+/// sides with by [`crate::vision::register::HOLE_TURN_MARGIN`]) in any view of the whole frame.
+const MIN_HOLE_ASYMMETRY: f64 = 0.05;
 
 /// What the changeover learnt about one frame model.
 #[derive(Debug, Clone)]
@@ -29,27 +47,47 @@ pub struct FramePlan {
     pub grasp: GraspPlan,
     /// Mark0: the grasp point relative to p4.
     pub grip: MarkOffset,
-    /// The outline centre relative to p4 (for reporting where the frame is).
+    /// The frame's origin (its model's) relative to p4 (where the frame is).
     pub centre: MarkOffset,
     /// The suction rotation γ relative to the frame's axis, degrees (image sense).
     pub gamma_deg: f64,
-    /// The grasp point in the frame's local coordinates (x along its length, y across, origin at
-    /// the outline centre), mm.
+    /// The grasp point in the frame's local coordinates (the model's: x along its length, y
+    /// across, origin the model's), mm.
     pub grip_local_mm: [f64; 2],
-    /// The online locate template, scaled to the online camera.
+    /// The online locate template (the model's outline and the measured holes), scaled to the
+    /// online camera.
     pub template: Template,
     /// The frame's nominal thickness (from its drawing), mm.
     pub thickness_mm: f64,
 }
 
+/// A drawing's shape in frame-local mm.
+fn shape_mm(shape: &Shape) -> Polygon {
+    Polygon::new(shape.to_polygon(DRAWING_SAGITTA_M).points.iter().map(|p| P2::new(p.x * 1e3, p.y * 1e3)).collect())
+}
+
+/// The drawing's holes in frame-local mm (only to tell a frame's turn by 180°, never measured
+/// geometry).
+pub fn drawing_holes_mm(model: &FrameModel) -> Vec<Polygon> {
+    model.holes.iter().map(shape_mm).collect()
+}
+
+/// The frame model's outline, from its drawing, prepared for registration.
+pub fn outline_model(model: &FrameModel) -> Result<OutlineModel, ControlError> {
+    Ok(OutlineModel::new(&shape_mm(&model.outline))?)
+}
+
 /// Eq. 8 over several offline photos (Table 8): the paper's `C_pixel = 2(a + b)` of each photo's
-/// fitted rectangle against `2(L + W)` of the drawing's bounding rectangle, `rect_perimeter_mm`
-/// (like for like: the sub-pixel contour's length grows with sensor noise, and the rounded
-/// perimeter against the rectangle's would bias d_p by the corners).
-pub fn pixel_calibration(images: &[GrayImage], rect_perimeter_mm: f64) -> Result<PixelScale, ControlError> {
+/// rectangle against `2(L + W)` of the drawing's bounding rectangle, `rect_perimeter_mm` (like
+/// for like: the sub-pixel contour's length grows with sensor noise, and the rounded perimeter
+/// against the rectangle's would bias d_p by the corners). The rectangle is the model's bounding
+/// rectangle in its own axes as the registration of `outline` sizes it, so a notch or a tab
+/// moves nothing.
+pub fn pixel_calibration(images: &[GrayImage], outline: &OutlineModel, rect_perimeter_mm: f64) -> Result<PixelScale, ControlError> {
+    let fit = ModelFit { model: outline, px_per_mm: None, turn: TurnCheck::Either };
     let measured = images
         .iter()
-        .map(|img| analyze(img, &OfflineParams::default()).map(|r| 2.0 * (r.outline.length_px + r.outline.width_px)))
+        .map(|img| analyze_frame(img, &fit, &OfflineParams::default()).map(|r| 2.0 * (r.outline.length_px + r.outline.width_px)))
         .collect::<Result<Vec<_>, _>>()?;
     Ok(pixel_scale(&measured, &vec![rect_perimeter_mm; measured.len()])?)
 }
@@ -77,38 +115,52 @@ pub fn grasp_input(offline: &OfflineResult) -> GraspInput {
     }
 }
 
-/// Plan a frame model from one offline photo: measure it, plan the grasp with `mode` for the
-/// nominal suction head (scaled by the calibrated `d_p_mm_per_px`), and build the online template
-/// at `online_mm_per_px`; `thickness_mm` is the drawing's.
-pub fn plan_frame(model: &str, thickness_mm: f64, image: &GrayImage, d_p_mm_per_px: f64, online_mm_per_px: f64, suction: &Suction, mode: SearchMode) -> Result<FramePlan, ControlError> {
-    let offline = analyze(image, &OfflineParams::default())?;
+/// Refuses a frame model that the online stage could not tell from itself turned by 180°: its
+/// drawing's outline and holes differ from their turned copies by too little at the online
+/// scale `online_mm_per_px`.
+pub fn check_turn_distinct(model: &FrameModel, online_mm_per_px: f64) -> Result<(), ControlError> {
+    let outline = outline_model(model)?;
+    let holes = drawing_holes_mm(model);
+    let (outline_asymmetry, hole_asymmetry) = turn_asymmetry(&outline, &holes, 1.0 / online_mm_per_px);
+    if outline_asymmetry < TURN_SAFETY * OUTLINE_TURN_MARGIN && hole_asymmetry < MIN_HOLE_ASYMMETRY {
+        return Err(ControlError::SymmetricFrame { model: model.name.clone(), outline_asymmetry, hole_asymmetry });
+    }
+    Ok(())
+}
+
+/// Plan a frame model from one offline photo: register its drawing's outline and measure it,
+/// plan the grasp with `mode` for the nominal suction head (scaled by the calibrated
+/// `d_p_mm_per_px`), and build the online template at `online_mm_per_px`. Refuses a model that
+/// looks the same turned by 180° ([`check_turn_distinct`]).
+pub fn plan_frame(model: &FrameModel, image: &GrayImage, d_p_mm_per_px: f64, online_mm_per_px: f64, suction: &Suction, mode: SearchMode) -> Result<FramePlan, ControlError> {
+    check_turn_distinct(model, online_mm_per_px)?;
+    let outline = outline_model(model)?;
+    let drawing_holes = drawing_holes_mm(model);
+    let fit = ModelFit { model: &outline, px_per_mm: None, turn: TurnCheck::Holes(&drawing_holes) };
+    let offline = analyze_frame(image, &fit, &OfflineParams::default())?;
     let square = NozzleSquare { pitch: suction.pitch_mm / d_p_mm_per_px, radius: suction.nozzle_radius_mm / d_p_mm_per_px };
     let grasp = plan_grasp(&grasp_input(&offline), &square, &SearchParams::new(mode, &square))?;
     if !grasp.feasible {
-        return Err(ControlError::NoFeasibleGrasp { model: model.to_string(), overlap_mm2: grasp.overlap_area * d_p_mm_per_px * d_p_mm_per_px });
+        return Err(ControlError::NoFeasibleGrasp { model: model.name.clone(), overlap_mm2: grasp.overlap_area * d_p_mm_per_px * d_p_mm_per_px });
     }
-    let o = &offline.outline;
-    let p4 = o.corners_px[3];
+    let pose = *offline.frame.as_ref().expect("analyze_frame registers the model").pose();
+    let p4 = offline.outline.corners_px[3];
     let offset = |p: PointPx| {
-        let (d, t) = offline_mark(p, p4, o.angle_deg);
+        let (d, t) = offline_mark(p, p4, pose.axis_deg);
         MarkOffset { d_offline_mm: d * d_p_mm_per_px, vartheta_deg: t }
     };
     let grip_px = [grasp.center.x, grasp.center.y];
-    let (s, c) = o.angle_deg.to_radians().sin_cos();
-    let (du, dv) = (grip_px[0] - o.center_px[0], grip_px[1] - o.center_px[1]);
-    // Image axes along and across the frame; image v points down, the frame's y up.
-    let grip_local_mm = [(du * c + dv * s) * d_p_mm_per_px, -(-du * s + dv * c) * d_p_mm_per_px];
-    let template = Template::from_outline(o, d_p_mm_per_px, online_mm_per_px, TEMPLATE_EXTENT_PX)?;
+    let template = Template::from_offline(&offline, &outline, online_mm_per_px, TEMPLATE_EXTENT_PX)?;
     Ok(FramePlan {
-        model: model.to_string(),
+        model: model.name.clone(),
         grip: offset(grip_px),
-        centre: offset(o.center_px),
+        centre: offset(pose.origin_px),
         gamma_deg: grasp.gamma.to_degrees(),
-        grip_local_mm,
+        grip_local_mm: pose.to_model(grip_px),
         grasp,
         template,
         offline,
-        thickness_mm,
+        thickness_mm: model.thickness_m * 1e3,
     })
 }
 

@@ -21,7 +21,7 @@ use super::guidance::{Compensation, frame_point, head_angles, mark2, quarter_tur
 use super::{CellHardware, ControlError, FramePlan};
 use crate::calib::PixelToRobot;
 use crate::scenario::ScenarioFile;
-use crate::vision::{self, LocateParams, OfflineParams, PointPx};
+use crate::vision::{self, LocateParams, PointPx};
 use crate::world::{CameraId, GantryTarget, NOZZLES, Observation, Station};
 
 /// How far the cups are pressed onto the frame's top face at the pick, mm (within the bellows'
@@ -65,17 +65,18 @@ impl PoseMm {
     }
 }
 
-/// How the online frame is located.
+/// How the online frame is located. Both end in the frame model's outline registered onto the
+/// image, its turn by 180° told by the outline or the measured holes, and the same accept rule
+/// (`vision::locate`'s documentation); a frame either fails is not located.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum LocateMethod {
-    /// Seed 000 §4.3: the edge template of the corner at p4, matched by the Hausdorff distance
-    /// ([`vision::locate`]). Kept for comparison: on the 4 × 50 experiment it places all 200, as
-    /// the outline does, at a little more vision time per trial.
+    /// Seed 000 §4.3: the edge template of the outline searched by the Hausdorff distance
+    /// ([`vision::locate`]), then registered.
     Template,
-    /// The default: the whole outline measured as the offline stage measures it
-    /// ([`vision::analyze`]): p4 and the p1 → p4 angle of the fitted rectangle. Needs the whole
-    /// frame in view, as the online camera has it (176 × 132 mm for a 147 × 72 mm frame).
+    /// The default: the outline segmented as the offline stage segments it, then registered
+    /// ([`vision::locate_outline`]). Needs the whole frame in view, as the online camera has it
+    /// (176 × 132 mm for a 147 × 72 mm frame).
     #[default]
     Outline,
 }
@@ -213,9 +214,10 @@ pub enum CycleFault {
 pub struct Guidance {
     /// Mark1: p4 located online, px.
     pub mark1_px: PointPx,
-    /// θ: the frame's online angle, degrees (image sense).
+    /// θ: the frame's online angle (its model's +x axis), degrees (image sense).
     pub theta_deg: f64,
-    /// The template locate's score (none for the outline locate).
+    /// The locate's score: the fraction of the outline in view whose edge lies on the registered
+    /// outline.
     pub score: Option<f64>,
     /// Mark2 (eqs. 14–15), px.
     pub mark2_px: PointPx,
@@ -223,9 +225,9 @@ pub struct Guidance {
     pub tcp_px: Option<PointPx>,
     /// The grasp point in robot coordinates (eq. 20), mm.
     pub grip_mm: [f64; 2],
-    /// The frame's centre as measured, robot mm.
+    /// The frame's origin (its model's) as measured, robot mm.
     pub frame_centre_mm: [f64; 2],
-    /// The frame's angle as measured, robot degrees.
+    /// The frame's angle (its model's +x axis) as measured, robot degrees.
     pub frame_yaw_deg: f64,
     /// The nozzle square's angle at the pick, θ + γ in robot degrees (reduced by quarter turns).
     pub cup_angle_deg: f64,
@@ -518,18 +520,16 @@ impl<'s> LoadCycle<'s> {
     /// Locate the frame in the online image and compute the path P1 → P2 → P3.
     fn locate_and_plan(&mut self, image: &image::GrayImage) -> Result<Guidance, Step> {
         let started = Instant::now();
+        let (template, params) = (&self.plan.template, &self.setup.config.locate);
         let located = match self.setup.config.locate_method {
-            LocateMethod::Template => vision::locate(image, &self.plan.template, &self.setup.config.locate).map(|l| (l.mark_px, l.theta_deg, Some(l.score))),
-            LocateMethod::Outline => vision::analyze(image, &OfflineParams::default()).map(|r| {
-                let [p1, _, _, p4] = r.outline.corners_px;
-                (p4, (p4[1] - p1[1]).atan2(p4[0] - p1[0]).to_degrees(), None)
-            }),
+            LocateMethod::Template => vision::locate(image, template, params),
+            LocateMethod::Outline => vision::locate_outline(image, template, params),
         };
         self.report.wall.vision_s += started.elapsed().as_secs_f64();
-        let (mark1_px, theta_deg, score) = located.map_err(|e| Step::Fault(CycleFault::NotLocated { reason: e.to_string() }))?;
+        let l = located.map_err(|e| Step::Fault(CycleFault::NotLocated { reason: e.to_string() }))?;
         let c = &self.setup.config;
         let head_from_deg = if self.report.head_adjusted { c.period_start_deg() } else { self.photo_r_deg };
-        let guidance = guide(self.setup, self.plan, Located { mark1_px, theta_deg, score }, head_from_deg, self.pick_z_mm, self.place_z_mm);
+        let guidance = guide(self.setup, self.plan, Located { mark1_px: l.mark_px, theta_deg: l.theta_deg, score: Some(l.score) }, head_from_deg, self.pick_z_mm, self.place_z_mm);
         self.report.guidance = Some(guidance);
         let range = self.setup.config.adjust_range_deg;
         if guidance.cup_angle_deg.abs() > range {
@@ -539,8 +539,8 @@ impl<'s> LoadCycle<'s> {
     }
 }
 
-/// Where the online locate found the frame: Mark1 (p4, px), θ (degrees, image sense) and the
-/// template's score when a template was matched.
+/// Where the online locate found the frame: Mark1 (p4, px), θ (the frame model's +x axis,
+/// degrees, image sense) and the locate's score.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Located {
     mark1_px: PointPx,

@@ -21,10 +21,12 @@ pub struct MarkOffset {
 }
 
 /// Eq. 12 and eq. 13, with the angle taken relative to the frame's axis `frame_angle_deg` in the
-/// offline image (the paper's frames lie square, where the two agree). Returns `(d_px, ϑ_deg)`.
+/// offline image (the paper's frames lie square, where the two agree) and in all four quadrants
+/// (the paper's atan(Δv/Δu) for p4 right of the point, as it is on a frame whose axis points to
+/// +u). Returns `(d_px, ϑ_deg)`.
 pub fn offline_mark(grip_px: PointPx, p4_px: PointPx, frame_angle_deg: f64) -> (f64, f64) {
     let (du, dv) = (p4_px[0] - grip_px[0], p4_px[1] - grip_px[1]);
-    (du.hypot(dv), (dv / du).atan().to_degrees() - frame_angle_deg)
+    (du.hypot(dv), wrap_deg(dv.atan2(du).to_degrees() - frame_angle_deg))
 }
 
 /// Eqs. 14–15: Mark2, the grasp point in the online image, from Mark1 (p4 located online), the

@@ -45,6 +45,16 @@ pub enum ControlError {
         /// The least cup area over holes found, mm².
         overlap_mm2: f64,
     },
+    /// A frame model that looks the same turned by 180°: the cell could not tell its ends apart.
+    #[error("frame model {model} looks the same turned by 180°: the cell cannot tell its ends apart (outline {:.2} % off its turned copy, holes {:.1} %); give it an outline feature or a hole that is not mirrored about its centre", 100.0 * outline_asymmetry, 100.0 * hole_asymmetry)]
+    SymmetricFrame {
+        /// The frame model.
+        model: String,
+        /// Fraction of the outline (online pixels) further than a pixel from its turned copy.
+        outline_asymmetry: f64,
+        /// Fraction of the hole probes that the turn moves onto the other kind of ground.
+        hole_asymmetry: f64,
+    },
     /// A camera did not deliver a frame.
     #[error("camera {camera:?}: {reason}")]
     Capture {

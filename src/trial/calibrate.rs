@@ -45,12 +45,13 @@ pub fn offline_pose(rng: &mut ChaCha8Rng) -> (f64, f64, f64) {
     (rng.random_range(-d..=d), rng.random_range(-d..=d), rng.random_range(-a..=a))
 }
 
-/// Table 8: ten offline photos of frame model `model`, measured by the pipeline against the
-/// drawing's bounding rectangle.
+/// Table 8: ten offline photos of frame model `model`, measured by the pipeline (its drawing's
+/// outline registered) against the drawing's bounding rectangle.
 pub fn pixel_calibration(scenario: &Scenario, imaging: &Imaging, model: usize, rng: &mut ChaCha8Rng) -> Result<PixelScale, TrialError> {
     let photos = (0..PIXEL_CALIBRATION_PHOTOS).map(|_| imaging.offline_photo(scenario, model, offline_pose(rng), rng)).collect::<Result<Vec<_>, _>>()?;
     let (lo, hi) = scenario.frames[model].outline.bounding_box();
-    Ok(control::pixel_calibration(&photos, 2e3 * ((hi.x - lo.x) + (hi.y - lo.y)))?)
+    let outline = control::changeover::outline_model(&scenario.frames[model])?;
+    Ok(control::pixel_calibration(&photos, &outline, 2e3 * ((hi.x - lo.x) + (hi.y - lo.y)))?)
 }
 
 /// One station of the nine-point calibration, with the truth beside what was recorded.
@@ -285,7 +286,7 @@ pub fn offline_stability(scenario: &Scenario, imaging: &Imaging, d_p_mm_per_px: 
             // Table 7's four placements lie across the field of view.
             let pose = (dx * 10.0, dy * 10.0, rng.random_range(-0.05..=0.05));
             let photo = imaging.offline_photo(scenario, k, pose, rng)?;
-            let plan = control::plan_frame(&model.name, model.thickness_m * 1e3, &photo, d_p_mm_per_px, online_mm_per_px, &scenario.spec.suction, crate::grasp::SearchMode::MaxClearance)?;
+            let plan = control::plan_frame(model, &photo, d_p_mm_per_px, online_mm_per_px, &scenario.spec.suction, crate::grasp::SearchMode::MaxClearance)?;
             let s = plan.summary(d_p_mm_per_px);
             rows.push(StabilityRow { model: s.model, grip_px: s.grip_px, p4_px: s.p4_px, d_offline_px: s.d_offline_px });
         }

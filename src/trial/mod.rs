@@ -136,7 +136,7 @@ impl Twin {
             .enumerate()
             .map(|(k, model)| {
                 let photo = imaging.offline_photo(scenario, k, offline_pose(&mut rng), &mut rng)?;
-                Ok(control::plan_frame(&model.name, model.thickness_m * 1e3, &photo, d_p, (d_x + d_y) / 2.0, &scenario.spec.suction, SearchMode::MaxClearance)?)
+                Ok(control::plan_frame(model, &photo, d_p, (d_x + d_y) / 2.0, &scenario.spec.suction, SearchMode::MaxClearance)?)
             })
             .collect::<Result<Vec<FramePlan>, TrialError>>()?;
         let config = control::CellConfig { locate_method: options.locate, compensation: options.compensation, ..control::CellConfig::from_spec(&scenario.spec) };

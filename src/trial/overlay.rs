@@ -29,7 +29,7 @@ pub fn annotate(capture: &Capture, record: &TrialRecord, setup: &CellSetup, scen
     polyline(&mut img, &project_outline(&capture.camera, &scenario.frames[model], &capture.frame_pose), true, TRUE_OUTLINE);
     if let (Some(g), Some(plan)) = (&record.pipeline.guidance, setup.plans.get(model)) {
         let (s, c) = g.theta_deg.to_radians().sin_cos();
-        let detected: Vec<[f64; 2]> = plan.template.points.iter().map(|p| [g.mark1_px[0] + c * p[0] - s * p[1], g.mark1_px[1] + s * p[0] + c * p[1]]).collect();
+        let detected: Vec<[f64; 2]> = plan.template.points().iter().map(|p| [g.mark1_px[0] + c * p[0] - s * p[1], g.mark1_px[1] + s * p[0] + c * p[1]]).collect();
         for p in &detected {
             if p[0] >= 0.0 && p[1] >= 0.0
                 && let Some(px) = img.get_pixel_mut_checked(p[0].round() as u32, p[1].round() as u32)

@@ -1,21 +1,28 @@
-//! Online location of the frame by edge template matching (seed 000 §4.3): a template of the
-//! frame's outline edge near the mark point p4, a truncated-chamfer (partial directed Hausdorff)
-//! score over (u, v, θ) searched coarse-to-fine on a pyramid of distance maps, then sub-pixel and
-//! sub-angle refinement: a Gauss–Newton fit of the template's edge points onto the image edges,
-//! followed, where both straight sides at p4 show enough, by a direct fit of those two sides
-//! (intersected for p4), which does not depend on the template's own error. Image
-//! coordinates: pixel (0, 0) is the centre of the top-left pixel, u right, v down.
+//! Online location of the frame (seed 000 §4.3, issue 11): an edge template of the frame model's
+//! outline, searched by a truncated-chamfer (partial directed Hausdorff) score over (u, v, θ)
+//! coarse-to-fine on a pyramid of distance maps, then the model's outline registered onto the
+//! image's sub-pixel edges from the best pose ([`super::register`]), its turn by 180° registered
+//! too and told apart by the outline or the holes the offline stage measured. [`locate_outline`]
+//! finds the same pose from the segmented outline instead of the search. Image coordinates: pixel
+//! (0, 0) is the centre of the top-left pixel, u right, v down.
+//!
+//! The accept rule: the mark point p4 in the image, enough of the outline in view, the outline
+//! explaining the edges ([`LocateParams::min_score`]), the pose pinned down by what is in view
+//! (the fit's standard errors), no second pose of the search nearly as good, and the turn told.
+//! Anything else is [`VisionError::NotFound`] (its reason says "ambiguous" where two poses or
+//! the two turns fit alike), never a guess.
 //!
 //! # Template file (JSON)
 //!
 //! ```json
-//! { "mm_per_px": 0.04, "corner_radius_px": 150.0, "points": [[-3.0, 0.0], [-2.0, 0.0]] }
+//! { "mm_per_px": 0.245, "extent_px": 1000.0,
+//!   "outline_mm": [[-70.0, -34.0], [70.0, -34.0], [70.0, 34.0], [-70.0, 34.0]],
+//!   "holes_mm": [[[30.0, -5.0], [40.0, -5.0], [40.0, 5.0], [30.0, 5.0]]] }
 //! ```
-//! `points` are outline edge points in template axes, px of the online camera: origin at the mark
-//! point p4 (the fitted rectangle's lower-right corner), x along p1→p4 (the bottom side, towards
-//! p4), y = x turned by +90° in image axes (so the frame lies at x < 0, y < 0). `mm_per_px` is
-//! the online pixel size the template was scaled to, `corner_radius_px` the radius of the rounded
-//! corner (the straight sides start beyond it).
+//! `outline_mm` is the frame model's outline and `holes_mm` the holes as the offline stage measured
+//! them, frame-local mm (origin and axes of the frame model, y up); `mm_per_px` is the online
+//! pixel size the template is scaled to, `extent_px` how far from the mark point p4 (the
+//! bounding rectangle's corner at (max x, min y)) the search's points reach, online px.
 
 use std::path::Path;
 
@@ -23,70 +30,144 @@ use image::GrayImage;
 use serde::{Deserialize, Serialize};
 
 use super::edges::{self, CannyParams};
-use super::fit;
-use super::offline::{self, Outline};
+use super::offline::{self, ModelFit, OfflineParams, OfflineResult, TurnCheck};
+use super::register::{self, FramePose, HoleProbes, OutlineModel, Registration, Scale, TurnEvidence};
 use super::{PointPx, VisionError};
+use crate::geom::{P2, Polygon};
 
-/// An edge template of the frame's corner region.
+/// An edge template of a frame model for the online camera.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "TemplateFile", into = "TemplateFile")]
 pub struct Template {
     /// Online pixel size the template is scaled to, mm/px.
     pub mm_per_px: f64,
-    /// Radius of the rounded corner at p4, px.
-    pub corner_radius_px: f64,
-    /// Edge points in template axes (origin p4, x along p1→p4, y = x turned +90°), px.
-    pub points: Vec<PointPx>,
+    extent_px: f64,
+    outline: OutlineModel,
+    holes_mm: Vec<Polygon>,
+    probes: HoleProbes,
+    /// The search's points: the outline once per online pixel within `extent_px` of p4, relative
+    /// to p4 in image axes with the frame's +x axis along +u.
+    points: Vec<PointPx>,
 }
 
+/// A template as stored.
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TemplateFile {
+    mm_per_px: f64,
+    extent_px: f64,
+    outline_mm: Vec<[f64; 2]>,
+    #[serde(default)]
+    holes_mm: Vec<Vec<[f64; 2]>>,
+}
+
+impl TryFrom<TemplateFile> for Template {
+    type Error = VisionError;
+    fn try_from(f: TemplateFile) -> Result<Self, VisionError> {
+        let polygon = |pts: &[[f64; 2]]| Polygon::new(pts.iter().map(|p| P2::new(p[0], p[1])).collect());
+        let outline = OutlineModel::new(&polygon(&f.outline_mm))?;
+        Template::new(outline, f.holes_mm.iter().map(|h| polygon(h)).collect(), f.mm_per_px, f.extent_px)
+    }
+}
+
+impl From<Template> for TemplateFile {
+    fn from(t: Template) -> Self {
+        TemplateFile {
+            mm_per_px: t.mm_per_px,
+            extent_px: t.extent_px,
+            outline_mm: t.outline.points_mm().to_vec(),
+            holes_mm: t.holes_mm.iter().map(|h| h.points.iter().map(|p| [p.x, p.y]).collect()).collect(),
+        }
+    }
+}
+
+/// Fewest search points a template needs.
+const MIN_TEMPLATE_POINTS: usize = 20;
+
 impl Template {
-    /// Builds a template from an offline outline: its sub-pixel border transformed into template
-    /// axes, scaled from `offline_mm_per_px` to `online_mm_per_px`, kept within `extent_px` (online
-    /// px) of p4 and thinned to about one point per online pixel.
-    pub fn from_outline(outline: &Outline, offline_mm_per_px: f64, online_mm_per_px: f64, extent_px: f64) -> Result<Self, VisionError> {
-        for (name, value) in [("offline_mm_per_px", offline_mm_per_px), ("online_mm_per_px", online_mm_per_px), ("extent_px", extent_px)] {
-            if !(value > 0.0 && value.is_finite()) {
-                return Err(VisionError::BadParameter { name, value: value.to_string(), expected: "a positive finite number" });
+    /// A template of the outline `outline` with the holes `holes_mm` (frame-local mm, as
+    /// measured offline) at `online_mm_per_px`, its search reaching `extent_px` (online px) from
+    /// the mark point.
+    pub fn new(outline: OutlineModel, holes_mm: Vec<Polygon>, online_mm_per_px: f64, extent_px: f64) -> Result<Self, VisionError> {
+        for (name, value) in [("online_mm_per_px", online_mm_per_px), ("extent_px", extent_px)] {
+            if !(value > 0.0 && !value.is_nan()) {
+                return Err(VisionError::BadParameter { name, value: value.to_string(), expected: "a positive number" });
             }
         }
-        let [p1, _, _, p4] = outline.corners_px;
-        let len = (p4[0] - p1[0]).hypot(p4[1] - p1[1]);
-        let x_axis = [(p4[0] - p1[0]) / len, (p4[1] - p1[1]) / len];
-        let scale = offline_mm_per_px / online_mm_per_px;
+        if holes_mm.iter().flat_map(|h| &h.points).any(|p| !(p.x.is_finite() && p.y.is_finite())) {
+            return Err(VisionError::BadParameter { name: "holes_mm", value: "a non-finite coordinate".into(), expected: "finite hole coordinates" });
+        }
+        let k = 1.0 / online_mm_per_px;
+        let mark = outline.corners_mm()[3];
+        let square = FramePose { origin_px: [0.0, 0.0], axis_deg: 0.0, px_per_mm: k };
+        let origin = square.to_image(mark);
         let mut points: Vec<PointPx> = Vec::new();
-        for p in &outline.contour_px {
-            let (dx, dy) = (p[0] - p4[0], p[1] - p4[1]);
-            let q = [scale * (dx * x_axis[0] + dy * x_axis[1]), scale * (-dx * x_axis[1] + dy * x_axis[0])];
-            let far_enough = points.last().is_none_or(|l: &PointPx| (l[0] - q[0]).hypot(l[1] - q[1]) >= 1.0);
-            if q[0].hypot(q[1]) <= extent_px && far_enough {
-                points.push(q);
+        for p in outline.points_mm().iter().chain(std::iter::once(&outline.points_mm()[0])).collect::<Vec<_>>().windows(2) {
+            let (a, b) = (square.to_image(*p[0]), square.to_image(*p[1]));
+            let steps = ((b[0] - a[0]).hypot(b[1] - a[1])).ceil().max(1.0) as usize;
+            for i in 0..steps {
+                let t = i as f64 / steps as f64;
+                let q = [a[0] + t * (b[0] - a[0]) - origin[0], a[1] + t * (b[1] - a[1]) - origin[1]];
+                let far_enough = points.last().is_none_or(|l: &PointPx| (l[0] - q[0]).hypot(l[1] - q[1]) >= 1.0);
+                if q[0].hypot(q[1]) <= extent_px && far_enough {
+                    points.push(q);
+                }
             }
         }
-        // The straight bottom side is y = 0: the corner arc leaves it at x ≈ −r.
-        let corner_radius_px = points
-            .iter()
-            .filter(|q| q[1].abs() < 0.5 && q[0] < 0.0)
-            .map(|q| -q[0])
-            .fold(f64::INFINITY, f64::min);
-        if points.len() < 20 || !corner_radius_px.is_finite() {
-            return Err(VisionError::BadParameter {
-                name: "extent_px",
-                value: extent_px.to_string(),
-                expected: "an extent that includes the corner and part of both sides",
-            });
+        if points.len() < MIN_TEMPLATE_POINTS {
+            return Err(VisionError::BadParameter { name: "extent_px", value: extent_px.to_string(), expected: "an extent that takes in part of the outline" });
         }
-        Ok(Self { mm_per_px: online_mm_per_px, corner_radius_px, points })
+        let probes = HoleProbes::new(&outline, &holes_mm, k);
+        Ok(Self { mm_per_px: online_mm_per_px, extent_px, outline, holes_mm, probes, points })
+    }
+
+    /// The template of a frame measured offline: the model's outline `outline` and the holes of
+    /// `offline` (whose model was registered) carried into the model's axes by its pose.
+    pub fn from_offline(offline: &OfflineResult, outline: &OutlineModel, online_mm_per_px: f64, extent_px: f64) -> Result<Self, VisionError> {
+        let fit = offline.frame.as_ref().ok_or(VisionError::BadParameter { name: "offline", value: "a measurement without a frame model".into(), expected: "an analyze_frame result" })?;
+        let pose = fit.pose();
+        let holes = offline
+            .holes
+            .iter()
+            .map(|h| Polygon::new(h.contour_px.iter().map(|&q| {
+                let p = pose.to_model(q);
+                P2::new(p[0], p[1])
+            }).collect()))
+            .collect();
+        Template::new(outline.clone(), holes, online_mm_per_px, extent_px)
+    }
+
+    /// The frame model's outline.
+    pub fn outline(&self) -> &OutlineModel {
+        &self.outline
+    }
+
+    /// The holes as measured offline, frame-local mm.
+    pub fn holes_mm(&self) -> &[Polygon] {
+        &self.holes_mm
+    }
+
+    /// The probes of the holes at the online scale.
+    pub fn probes(&self) -> &HoleProbes {
+        &self.probes
+    }
+
+    /// The search's points: the outline about once per online pixel within the extent of p4,
+    /// relative to p4 in image axes with the frame's +x axis along +u, px.
+    pub fn points(&self) -> &[PointPx] {
+        &self.points
+    }
+
+    /// The online scale, px/mm.
+    pub fn px_per_mm(&self) -> f64 {
+        1.0 / self.mm_per_px
     }
 
     /// Reads a template from a JSON file (format in the module documentation).
     pub fn load(path: &Path) -> Result<Self, VisionError> {
         let bad = |reason: String| VisionError::BadTemplate { path: path.to_path_buf(), reason };
         let text = std::fs::read_to_string(path).map_err(|e| bad(format!("cannot read: {e}")))?;
-        let t: Template = serde_json::from_str(&text).map_err(|e| bad(format!("not a template: {e}")))?;
-        let positive = |v: f64| v.is_finite() && v > 0.0;
-        if t.points.len() < 20 || !positive(t.mm_per_px) || !(positive(t.corner_radius_px) || t.corner_radius_px == 0.0) || t.points.iter().flatten().any(|v| !v.is_finite()) {
-            return Err(bad("needs at least 20 finite points, mm_per_px > 0 and corner_radius_px >= 0".into()));
-        }
-        Ok(t)
+        serde_json::from_str(&text).map_err(|e| bad(format!("not a template: {e}")))
     }
 
     /// Writes the template as JSON.
@@ -101,34 +182,48 @@ impl Template {
 pub struct LocateParams {
     /// The rotation θ is searched in [−range, +range], degrees.
     pub angle_range_deg: f64,
-    /// Fraction of in-view template points that must lie within 2 px of an image edge.
+    /// Least fraction of the measured outline samples in view whose edge lies on the registered
+    /// outline ([`Registration::score`]).
     pub min_score: f64,
-    /// Fewest template points that must be in view.
+    /// Fewest outline samples (about one per pixel) that must be in view.
     pub min_points_in_view: usize,
+    /// Largest standard error of the mark point from the fit, px.
+    pub max_mark_sd_px: f64,
+    /// Largest standard error of θ from the fit, degrees.
+    pub max_theta_sd_deg: f64,
     /// Edge detection.
     pub canny: CannyParams,
 }
 
 impl Default for LocateParams {
     fn default() -> Self {
-        Self { angle_range_deg: 20.0, min_score: 0.8, min_points_in_view: 60, canny: CannyParams::default() }
+        Self { angle_range_deg: 20.0, min_score: 0.8, min_points_in_view: 60, max_mark_sd_px: 0.03, max_theta_sd_deg: 0.015, canny: CannyParams::default() }
     }
 }
 
 /// Where the frame is in the online image.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Location {
-    /// The mark point p4 [u, v], px (intersection of the two fitted sides).
+    /// The frame's pose: its model's origin and +x axis in the image.
+    pub pose: FramePose,
+    /// The mark point p4 [u, v], px: the image of the model's bounding-rectangle corner at
+    /// (max x, min y).
     pub mark_px: PointPx,
-    /// The frame angle θ of eq. 7 (direction of p1→p4 against +u), degrees, positive clockwise
-    /// on screen.
+    /// The frame angle θ of eq. 7: the direction of the model's +x axis (p1 → p4) against +u,
+    /// degrees in (−180, 180], positive clockwise on screen.
     pub theta_deg: f64,
-    /// Fraction of in-view template points within 2 px of an image edge at the found pose.
+    /// Fraction of the measured outline samples in view whose edge lies on the registered
+    /// outline.
     pub score: f64,
-    /// Directed Hausdorff distance from the in-view template points to the image edges, px.
+    /// Directed Hausdorff distance from the in-view search points to the image edges at the
+    /// search's pose, px (the outline locate has none: 0).
     pub hausdorff_px: f64,
-    /// Template points in view at the found pose.
+    /// Outline samples in view at the found pose.
     pub points_in_view: usize,
+    /// RMS distance of the matched edges from the registered outline, px.
+    pub rms_px: f64,
+    /// What told the pose from its turn by 180°.
+    pub turn: TurnEvidence,
 }
 
 /// Distances to the nearest edge pixel (chamfer 3-4, in thirds of a pixel, capped), stored with a
@@ -266,16 +361,19 @@ fn thinned(points: &[PointPx], count: usize) -> Vec<PointPx> {
 /// 1–2° off, so that another corner (the upper one, its second side out of view) scored better.
 const FINE_REACH_PX: i32 = 2;
 
-/// Finds the template in an online image. Returns [`VisionError::NotFound`] when no pose scores
-/// well enough, when the mark point would lie outside the image, or when either straight side at
-/// p4 is not visible enough to refine the pose.
+/// The search keeps a second pose only where its chamfer cost is within this factor of the best;
+/// registered, it makes the location ambiguous when it lies elsewhere and scores nearly as well.
+const SECOND_COST_RATIO: f64 = 1.5;
+/// A second registered pose this much below the best's score does not make it ambiguous.
+const SECOND_SCORE_MARGIN: f64 = 0.05;
+
+/// Finds the frame in an online image: the template's search, the outline registered from its
+/// best pose, the turn by 180° told, and the accept rule (module documentation). Returns
+/// [`VisionError::NotFound`] when any of it fails.
 pub fn locate(img: &GrayImage, template: &Template, params: &LocateParams) -> Result<Location, VisionError> {
     super::require_size(img, 32, 32)?;
     if !(params.angle_range_deg >= 0.0 && params.angle_range_deg <= 180.0) {
         return Err(VisionError::BadParameter { name: "angle_range_deg", value: params.angle_range_deg.to_string(), expected: "0..=180" });
-    }
-    if template.points.len() < 20 {
-        return Err(VisionError::BadParameter { name: "template.points", value: template.points.len().to_string(), expected: "at least 20 points" });
     }
     let not_found = |score: f64, reason: String| VisionError::NotFound { score, min_score: params.min_score, reason };
     let edge_mask = edges::canny_mask(img, &params.canny)?;
@@ -287,16 +385,98 @@ pub fn locate(img: &GrayImage, template: &Template, params: &LocateParams) -> Re
         let next = maps.last().expect("level 0").halved();
         maps.push(next);
     }
+    let candidates = search(&maps, &template.points, params);
+    let Some(&best) = candidates.first() else {
+        return Err(not_found(0.0, "no pose puts enough template edge in view near image edges".into()));
+    };
+    // Directed Hausdorff distance of the search points at the search's integer pose.
+    let (c, s) = (best.theta.cos(), best.theta.sin());
+    let hausdorff_px = template
+        .points
+        .iter()
+        .filter_map(|p| maps[0].at(best.u + c * p[0] - s * p[1], best.v + s * p[0] + c * p[1]))
+        .map(|d| d as f64 / 3.0)
+        .fold(0.0, f64::max);
 
-    // Coarse: exhaustive over the top level, mark anywhere in view.
-    let top = LEVELS - 1;
+    let k = template.px_per_mm();
+    let mark_mm = template.outline.corners_mm()[3];
+    let start = |c: &Candidate| {
+        let square = FramePose { origin_px: [0.0, 0.0], axis_deg: c.theta.to_degrees(), px_per_mm: k };
+        let at = square.to_image(mark_mm);
+        FramePose { origin_px: [c.u - at[0], c.v - at[1]], ..square }
+    };
+    let outline = &template.outline;
+    let first = register::register(img, outline, start(&best), Scale::Held).ok_or_else(|| not_found(0.0, "the outline could not be registered at the search's pose".into()))?;
+    let first_mark = first.pose.to_image(mark_mm);
+    for other in candidates.iter().skip(1).filter(|c| c.cost <= SECOND_COST_RATIO * best.cost) {
+        let elsewhere = |pose: &FramePose| {
+            let m = pose.to_image(mark_mm);
+            (m[0] - first_mark[0]).hypot(m[1] - first_mark[1]) > 2.0 || (pose.axis_deg - first.pose.axis_deg).abs() > 0.5
+        };
+        if !elsewhere(&start(other)) {
+            continue;
+        }
+        if let Some(second) = register::register(img, outline, start(other), Scale::Held)
+            && elsewhere(&second.pose)
+            && second.score() >= first.score() - SECOND_SCORE_MARGIN
+        {
+            return Err(not_found(first.score(), format!("ambiguous: two poses fit the outline, θ {:.2}° (score {:.3}) and θ {:.2}° (score {:.3})", first.pose.axis_deg, first.score(), second.pose.axis_deg, second.score())));
+        }
+    }
+    let turn = register::register(img, outline, first.pose.turned(outline.centroid_mm()), Scale::Held);
+    let score = first.score();
+    let (kept, evidence) = register::resolve_turn(img, first, turn, Some(&template.probes)).map_err(|reason| not_found(score, format!("ambiguous: {reason}")))?;
+    accept(img, template, &kept, evidence, hausdorff_px, params)
+}
+
+/// Finds the frame in an online image from its segmented outline, as the offline stage measures
+/// it ([`offline::analyze_frame`] at the template's scale, the turn told by its holes), with the
+/// accept rule of [`locate`]. Needs the whole frame in view.
+pub fn locate_outline(img: &GrayImage, template: &Template, params: &LocateParams) -> Result<Location, VisionError> {
+    let fit = ModelFit { model: &template.outline, px_per_mm: Some(template.px_per_mm()), turn: TurnCheck::Probes(&template.probes) };
+    let result = offline::locate_frame(img, &fit, &OfflineParams::default()).map_err(|e| match e {
+        VisionError::Ambiguous { reason } => VisionError::NotFound { score: 0.0, min_score: params.min_score, reason: format!("ambiguous: {reason}") },
+        other => other,
+    })?;
+    let frame = result.frame.expect("a registered frame");
+    let turn = frame.turn.expect("the turn was told");
+    accept(img, template, &frame.registration, turn, 0.0, params)
+}
+
+/// The accept rule shared by [`locate`] and [`locate_outline`].
+fn accept(img: &GrayImage, template: &Template, reg: &Registration, turn: TurnEvidence, hausdorff_px: f64, params: &LocateParams) -> Result<Location, VisionError> {
+    let not_found = |reason: String| VisionError::NotFound { score: reg.score(), min_score: params.min_score, reason };
+    if reg.in_view < params.min_points_in_view {
+        return Err(not_found(format!("only {} outline points in view (need {})", reg.in_view, params.min_points_in_view)));
+    }
+    if reg.score() < params.min_score {
+        return Err(not_found("the outline does not match the image's edges".into()));
+    }
+    let mark_mm = template.outline.corners_mm()[3];
+    let mark_px = reg.pose.to_image(mark_mm);
+    let (w, h) = (img.width() as f64, img.height() as f64);
+    if !(mark_px[0] >= 0.0 && mark_px[1] >= 0.0 && mark_px[0] <= w - 1.0 && mark_px[1] <= h - 1.0) {
+        return Err(not_found(format!("the mark point ({:.1}, {:.1}) lies outside the image", mark_px[0], mark_px[1])));
+    }
+    let (mark_sd, theta_sd) = (reg.sd_px_at(mark_mm), reg.axis_sd_deg());
+    if !(mark_sd <= params.max_mark_sd_px && theta_sd <= params.max_theta_sd_deg) {
+        return Err(not_found(format!("too little of the outline is in view to pin the pose down (mark ±{mark_sd:.3} px, θ ±{theta_sd:.4}°)")));
+    }
+    Ok(Location { pose: reg.pose, mark_px, theta_deg: reg.pose.axis_deg, score: reg.score(), hausdorff_px, points_in_view: reg.in_view, rms_px: reg.rms_px, turn })
+}
+
+/// The template's search: exhaustive over the top pyramid level (the mark anywhere in view, θ
+/// within the range), the three best distinct seeds refined level by level. Returns the refined
+/// candidates, best first.
+fn search(maps: &[DistanceMap], points: &[PointPx], params: &LocateParams) -> Vec<Candidate> {
+    let top = maps.len() - 1;
     let factor = (1 << top) as f64;
-    let top_points = thinned(&template.points, 48);
-    let extent = template.points.iter().map(|p| p[0].hypot(p[1])).fold(1.0, f64::max);
+    let top_points = thinned(points, 48);
+    let extent = points.iter().map(|p| p[0].hypot(p[1])).fold(1.0, f64::max);
     let range = params.angle_range_deg.to_radians();
     let angle_step = (2.0 * factor / extent).clamp(0.2f64.to_radians(), 3f64.to_radians());
     let n_angles = (2.0 * range / angle_step).ceil() as usize + 1;
-    let min_top = (params.min_points_in_view * top_points.len() / template.points.len()).max(6);
+    let min_top = (params.min_points_in_view * top_points.len() / points.len()).max(6);
     let mut candidates: Vec<Candidate> = Vec::new();
     // Distances in thirds of a level pixel: each point counts at most 4 px, and a pose whose
     // mean reaches 2 px cannot be the frame.
@@ -326,27 +506,23 @@ pub fn locate(img: &GrayImage, template: &Template, params: &LocateParams) -> Re
             seeds.push(c);
         }
     }
-    if seeds.is_empty() {
-        return Err(not_found(0.0, "no pose puts enough template edge in view near image edges".into()));
-    }
 
     // Fine: local search on each finer level around each seed, ±FINE_REACH_PX and ±2 halved
     // angle steps.
-    let fine_points = thinned(&template.points, 160);
-    let mut best: Option<Candidate> = None;
+    let fine_points = thinned(points, 160);
+    let min_in_view = (params.min_points_in_view * fine_points.len() / points.len()).max(6);
+    let mut refined = Vec::with_capacity(seeds.len());
     for seed in seeds {
         let mut c = seed;
         let mut step = angle_step;
         for level in (0..top).rev() {
             let f = (1 << level) as f64;
-            let points = &fine_points;
-            let min_in_view = (params.min_points_in_view * points.len() / template.points.len()).max(6);
             step /= 2.0;
             let (u0, v0, t0) = (c.u * 2.0, c.v * 2.0, c.theta);
             c.cost = f64::INFINITY;
             for da in -2..=2 {
                 let theta = t0 + da as f64 * step;
-                let offsets = rotated_offsets(points, theta, 1.0 / f);
+                let offsets = rotated_offsets(&fine_points, theta, 1.0 / f);
                 for dy in -FINE_REACH_PX..=FINE_REACH_PX {
                     for dx in -FINE_REACH_PX..=FINE_REACH_PX {
                         let (u, v) = (u0 + dx as f64, v0 + dy as f64);
@@ -362,225 +538,12 @@ pub fn locate(img: &GrayImage, template: &Template, params: &LocateParams) -> Re
                 break;
             }
         }
-        if c.cost.is_finite() && best.is_none_or(|b| c.cost < b.cost) {
-            best = Some(c);
+        if c.cost.is_finite() {
+            refined.push(c);
         }
     }
-    let pose = best.ok_or_else(|| not_found(0.0, "no candidate survived the fine search".into()))?;
-
-    // Score and directed Hausdorff distance at the integer pose.
-    let (c, s) = (pose.theta.cos(), pose.theta.sin());
-    let distances: Vec<f64> = template
-        .points
-        .iter()
-        .filter_map(|p| maps[0].at(pose.u + c * p[0] - s * p[1], pose.v + s * p[0] + c * p[1]))
-        .map(|d| d as f64 / 3.0)
-        .collect();
-    let in_view = distances.len();
-    let score = distances.iter().filter(|&&d| d <= 2.0).count() as f64 / in_view.max(1) as f64;
-    if in_view < params.min_points_in_view {
-        return Err(not_found(score, format!("only {in_view} template points in view (need {})", params.min_points_in_view)));
-    }
-    if score < params.min_score {
-        return Err(not_found(score, "template edges do not match image edges".into()));
-    }
-    let hausdorff_px = distances.iter().copied().fold(0.0, f64::max);
-    let inside = |p: PointPx| p[0] >= 0.0 && p[1] >= 0.0 && p[0] <= (w - 1) as f64 && p[1] <= (h - 1) as f64;
-    if !inside([pose.u, pose.v]) {
-        return Err(not_found(score, "the mark point lies outside the image".into()));
-    }
-    // Sub-pixel pose: the whole template fitted onto the image edges, then, where both straight
-    // sides at p4 show enough, their direct fit (independent of the template's own error).
-    let fitted = fit_template(img, template, [pose.u, pose.v], pose.theta);
-    let start = fitted.map_or(([pose.u, pose.v], pose.theta), |f| (f.mark, f.theta));
-    let (mark_px, theta) = match refine_corner(img, template, start.0, start.1) {
-        Some(refined) => refined,
-        None => match fitted {
-            Some(f) if f.rms_px <= MAX_TEMPLATE_RMS_PX && f.points >= MIN_TEMPLATE_FIT_POINTS => (f.mark, f.theta),
-            _ => return Err(not_found(score, "too little of the corner's edge is visible to refine the pose".into())),
-        },
-    };
-    if !inside(mark_px) {
-        return Err(not_found(score, "the mark point lies outside the image".into()));
-    }
-    Ok(Location { mark_px, theta_deg: theta.to_degrees(), score, hausdorff_px, points_in_view: in_view })
-}
-
-/// Sub-pixel refinement: fits the bottom side (template y = 0, x < −r) and the right side (x = 0,
-/// y < −r) with area-summed edge points and intersects them; a second pass re-centres the scan
-/// windows on the first fit, so a coarse pose that is a few pixels off at the far end of a side
-/// cannot bias the area sums. Returns the mark and θ (radians).
-fn refine_corner(img: &GrayImage, template: &Template, mark: PointPx, theta: f64) -> Option<(PointPx, f64)> {
-    let (mut mark, mut theta) = (mark, theta);
-    for _ in 0..2 {
-        (mark, theta) = fit_corner_sides(img, template, mark, theta)?;
-    }
-    Some((mark, theta))
-}
-
-/// Fewest template points that must take part in the template fit for its pose to be used.
-const MIN_TEMPLATE_FIT_POINTS: usize = 150;
-
-/// Largest RMS residual of the template fit for its pose to be used, px (noise alone gives
-/// about 0.15 px per point with σ = 3 grey levels).
-const MAX_TEMPLATE_RMS_PX: f64 = 0.3;
-
-/// A pose from [`fit_template`].
-#[derive(Debug, Clone, Copy)]
-struct TemplateFit {
-    mark: PointPx,
-    theta: f64,
-    rms_px: f64,
-    points: usize,
-}
-
-/// Least-squares fit of the template's edge points onto the image edges (Gauss–Newton on the pose
-/// (u, v, θ)): each in-view template point is compared with the image edge found along its normal
-/// by area summation of the covered fraction over a ±4 px bilinear profile.
-fn fit_template(img: &GrayImage, template: &Template, mark: PointPx, theta: f64) -> Option<TemplateFit> {
-    const REACH: f64 = 4.0;
-    const STEP: f64 = 0.5;
-    let n = template.points.len();
-    // Unit normals from the neighbouring points (consecutive points are about 1 px apart).
-    let normals: Vec<[f64; 2]> = (0..n)
-        .map(|i| {
-            let (a, b) = (template.points[i.saturating_sub(1)], template.points[(i + 1).min(n - 1)]);
-            let (tx, ty) = (b[0] - a[0], b[1] - a[1]);
-            let len = tx.hypot(ty).max(1e-9);
-            [-ty / len, tx / len]
-        })
-        .collect();
-    let (mut mark, mut theta) = (mark, theta);
-    let margin = REACH + 2.0;
-    let (w, h) = (img.width() as f64 - 1.0 - margin, img.height() as f64 - 1.0 - margin);
-    let mut levels: Option<(f64, f64)> = None;
-    let mut result = None;
-    for _ in 0..6 {
-        let (c, s) = (theta.cos(), theta.sin());
-        let (mut jtj, mut jtr) = (nalgebra::Matrix3::<f64>::zeros(), nalgebra::Vector3::<f64>::zeros());
-        let (mut sum_sq, mut used) = (0.0, 0usize);
-        let mut profiles = Vec::new();
-        for (p, nl) in template.points.iter().zip(&normals) {
-            let q = [mark[0] + c * p[0] - s * p[1], mark[1] + s * p[0] + c * p[1]];
-            if q[0] < margin || q[1] < margin || q[0] > w || q[1] > h {
-                continue;
-            }
-            let nv = [c * nl[0] - s * nl[1], s * nl[0] + c * nl[1]];
-            let steps = (2.0 * REACH / STEP) as usize;
-            let profile: Vec<f64> = (0..=steps).map(|k| super::contours::sample_bilinear(img, [q[0] + (k as f64 * STEP - REACH) * nv[0], q[1] + (k as f64 * STEP - REACH) * nv[1]])).collect();
-            profiles.push((q, nv, profile));
-        }
-        // Levels from the profile ends: bright side and dark side.
-        let (bright, dark) = *levels.get_or_insert_with(|| {
-            let (mut hi, mut lo) = (Vec::new(), Vec::new());
-            for (_, _, pr) in &profiles {
-                let (a, b) = (pr[0], pr[pr.len() - 1]);
-                hi.push(a.max(b));
-                lo.push(a.min(b));
-            }
-            (super::contours::median(&mut hi), super::contours::median(&mut lo))
-        });
-        if bright.is_nan() || dark.is_nan() || bright - dark <= 10.0 {
-            return None;
-        }
-        for (q, nv, pr) in &profiles {
-            let coverage: Vec<f64> = pr.iter().map(|v| (v - dark) / (bright - dark)).collect();
-            let integral = STEP * (coverage.iter().sum::<f64>() - (coverage[0] + coverage[coverage.len() - 1]) / 2.0);
-            // Bright (frame) at −t: the edge sits `integral` past −REACH; bright at +t: before +REACH.
-            let offset = if coverage[0] > coverage[coverage.len() - 1] { integral - REACH } else { REACH - integral };
-            if offset.abs() > REACH - 1.0 {
-                continue;
-            }
-            let lever = [q[0] - mark[0], q[1] - mark[1]];
-            let j = nalgebra::Vector3::new(nv[0], nv[1], nv[0] * -lever[1] + nv[1] * lever[0]);
-            jtj += j * j.transpose();
-            jtr += j * offset;
-            sum_sq += offset * offset;
-            used += 1;
-        }
-        if used < 20 {
-            return None;
-        }
-        let step = jtj.lu().solve(&jtr)?;
-        mark = [mark[0] + step[0], mark[1] + step[1]];
-        theta += step[2];
-        result = Some(TemplateFit { mark, theta, rms_px: (sum_sq / used as f64).sqrt(), points: used });
-        if step[0].hypot(step[1]) < 1e-3 && step[2].abs() < 1e-6 {
-            break;
-        }
-    }
-    result
-}
-
-/// Fewest straight-edge points (one per pixel column or row) each side at p4 needs for the
-/// refinement (the shared direction comes mostly from the longer side).
-const MIN_SIDE_POINTS: usize = 12;
-
-/// Fewest straight-edge points of the longer side, which sets the shared direction: 80 points at
-/// σ ≈ 0.06 px each hold θ to about 0.02°.
-const MIN_LONGER_SIDE_POINTS: usize = 80;
-
-/// Largest RMS distance of a side's edge points from the fitted corner lines, px.
-const MAX_SIDE_RMS_PX: f64 = 0.15;
-
-/// One pass of [`refine_corner`] around the pose (mark, theta).
-fn fit_corner_sides(img: &GrayImage, template: &Template, mark: PointPx, theta: f64) -> Option<(PointPx, f64)> {
-    let (c, s) = (theta.cos(), theta.sin());
-    let to_image = |p: PointPx| [mark[0] + c * p[0] - s * p[1], mark[1] + s * p[0] + c * p[1]];
-    let far = (img.width() + img.height()) as f64;
-    let start = template.corner_radius_px + 4.0;
-    let bottom = clip_to_image(img, to_image([-far, 0.0]), to_image([-start, 0.0]))?;
-    let right = clip_to_image(img, to_image([0.0, -start]), to_image([0.0, -far]))?;
-    let inner = to_image([-start, -start]);
-    let (inside_level, outside_level) = offline::levels_across_sides(img, &[bottom, right], inner);
-    let inliers = |(a, b): (PointPx, PointPx)| {
-        let points = offline::side_edge_points(img, a, b, inner, inside_level, outside_level);
-        offline::straight_part_inliers(&points).filter(|kept| kept.len() >= MIN_SIDE_POINTS)
-    };
-    // The frame is rectangular: fitting both sides with one shared direction keeps a short visible
-    // side from tilting the corner.
-    let (bottom_points, right_points) = (inliers(bottom)?, inliers(right)?);
-    if bottom_points.len().max(right_points.len()) < MIN_LONGER_SIDE_POINTS {
-        return None;
-    }
-    let (bottom_line, right_line) = fit::fit_perpendicular_lines(&bottom_points, &right_points)?;
-    // Refuse a fit that does not explain both sides to noise level (e.g. arc points taken for a
-    // barely visible side).
-    let rms = |line: &fit::Line, pts: &[PointPx]| (pts.iter().map(|p| line.signed_distance(*p).powi(2)).sum::<f64>() / pts.len() as f64).sqrt();
-    if rms(&bottom_line, &bottom_points) > MAX_SIDE_RMS_PX || rms(&right_line, &right_points) > MAX_SIDE_RMS_PX {
-        return None;
-    }
-    let corner = bottom_line.intersect(&right_line)?;
-    // Orient the bottom line along +x of the template (towards p4).
-    let mut d = bottom_line.direction;
-    if d[0] * c + d[1] * s < 0.0 {
-        d = [-d[0], -d[1]];
-    }
-    Some((corner, d[1].atan2(d[0])))
-}
-
-/// The part of the segment a→b inside the image, 6 px in from its borders (Liang–Barsky);
-/// `None` when nothing is left.
-fn clip_to_image(img: &GrayImage, a: PointPx, b: PointPx) -> Option<(PointPx, PointPx)> {
-    const MARGIN: f64 = 6.0;
-    let (mut t0, mut t1) = (0.0f64, 1.0f64);
-    let d = [b[0] - a[0], b[1] - a[1]];
-    let limits = [(img.width() - 1) as f64 - MARGIN, (img.height() - 1) as f64 - MARGIN];
-    for axis in 0..2 {
-        for (p, q) in [(-d[axis], a[axis] - MARGIN), (d[axis], limits[axis] - a[axis])] {
-            if p == 0.0 {
-                if q < 0.0 {
-                    return None;
-                }
-            } else if p < 0.0 {
-                t0 = t0.max(q / p);
-            } else {
-                t1 = t1.min(q / p);
-            }
-        }
-    }
-    let at = |t: f64| [a[0] + t * d[0], a[1] + t * d[1]];
-    (t1 > t0).then(|| (at(t0), at(t1)))
+    refined.sort_by(|a, b| a.cost.total_cmp(&b.cost));
+    refined
 }
 
 #[cfg(test)]

@@ -8,8 +8,9 @@
 //!
 //! Stages, one file each: [`preprocess`] (blur, thresholds, morphology, HSV), [`edges`] (Canny with
 //! sub-pixel edge points), [`contours`] (borders with hierarchy, sub-pixel refinement), [`fit`]
-//! (hull, minimum-area rectangle, enclosing circle, circle and line fits), [`offline`] (the offline
-//! frame measurement), [`mod@locate`] (edge template matching for the online camera), [`skeleton`]
+//! (hull, minimum-area rectangle, enclosing circle, circle and line fits), [`register`] (a frame
+//! model's outline registered onto the image: the frame's pose for any outline), [`offline`] (the
+//! offline frame measurement), [`mod@locate`] (edge template matching for the online camera), [`skeleton`]
 //! (medial axis split into segments), [`change`] (change detection in a region of attention),
 //! and [`synth`] (exactly known anti-aliased test scenes for tests, benches and accuracy sweeps).
 //!
@@ -30,6 +31,7 @@ pub mod fit;
 pub mod locate;
 pub mod offline;
 pub mod preprocess;
+pub mod register;
 pub mod skeleton;
 pub mod synth;
 
@@ -37,8 +39,9 @@ use std::path::{Path, PathBuf};
 
 use image::GrayImage;
 
-pub use locate::{locate, LocateParams, Location, Template};
-pub use offline::{analyze, Hole, OfflineParams, OfflineResult, Outline};
+pub use locate::{locate, locate_outline, LocateParams, Location, Template};
+pub use offline::{analyze, analyze_frame, FrameFit, Hole, ModelFit, OfflineParams, OfflineResult, Outline, TurnCheck};
+pub use register::{FramePose, HoleProbes, OutlineModel, Registration};
 
 /// A point in image coordinates (pixels; (0, 0) is the centre of the top-left pixel, v down).
 pub type PointPx = [f64; 2];
@@ -88,6 +91,12 @@ pub enum VisionError {
     #[error("no outline found ({reason})")]
     NoOutline {
         /// Why the candidates were rejected.
+        reason: String,
+    },
+    /// The frame cannot be told from itself turned by 180°.
+    #[error("the frame's turn cannot be told: {reason}")]
+    Ambiguous {
+        /// What was compared.
         reason: String,
     },
     /// The template was not found with enough confidence.

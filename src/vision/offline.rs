@@ -1,7 +1,14 @@
 //! The offline measurement of a phone frame (seed 000 §4.1, Tables 4–5): blur → Otsu threshold →
-//! closing → contours with hierarchy → outer rectangle from sub-pixel straight-side fits → holes
-//! from sub-pixel borders (always polygon and area; when circular, a circle fitted to the top rim
-//! by area-summed edge points, robust to the inner wall an off-axis hole shows).
+//! closing → contours with hierarchy → the outline → holes from sub-pixel borders (always polygon
+//! and area; when circular, a circle fitted to the top rim by area-summed edge points, robust to
+//! the inner wall an off-axis hole shows).
+//!
+//! The outline is measured one of two ways. [`analyze_frame`] registers the frame model's outline
+//! onto the image ([`super::register`]): the frame's pose (its model's origin and +x axis) for
+//! any simple polygon outline, and the rectangle figures of the paper computed on the model's
+//! bounding rectangle in its own axes, carried through that pose. [`analyze`], for a part with
+//! no model (a calibration target), fits a rectangle: the traced border's minimum-area rectangle,
+//! then one sub-pixel line per straight side, intersected for the corners.
 //!
 //! All positions are in image coordinates: pixel (0, 0) is the centre of the top-left pixel, u
 //! right, v down; lengths in px, areas in px².
@@ -14,7 +21,9 @@ use serde::{Deserialize, Serialize};
 use super::contours::{self, Contour};
 use super::fit::{self, Line, RotatedRect};
 use super::preprocess::{self, StructuringElement};
+use super::register::{self, FramePose, HoleProbes, OutlineModel, Registration, Scale, TurnEvidence};
 use super::{PointPx, VisionError};
+use crate::geom::Polygon;
 
 /// Tuning of [`analyze`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -38,22 +47,28 @@ impl Default for OfflineParams {
     }
 }
 
-/// The frame's outer rectangle (seed 000 Table 4, Fig. 10b).
+/// The frame's outer rectangle (seed 000 Table 4, Fig. 10b). From [`analyze_frame`]: the frame
+/// model's bounding rectangle in its own axes as the registered pose puts it in the image; from
+/// [`analyze`]: the rectangle fitted to the straight sides.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Outline {
-    /// Centre of the fitted rectangle [u, v], px.
+    /// Centre of the rectangle [u, v], px.
     pub center_px: PointPx,
-    /// Angle of the long side against +u, degrees in (-90, 90], positive clockwise on screen.
+    /// Angle of the rectangle's length against +u, degrees, positive clockwise on screen: the
+    /// model's +x axis in (−180, 180] from [`analyze_frame`], the long side in (−90, 90] from
+    /// [`analyze`].
     pub angle_deg: f64,
-    /// Long side a of the fitted rectangle, px.
+    /// Length a of the rectangle (along the model's x axis, or the long side), px.
     pub length_px: f64,
-    /// Short side b of the fitted rectangle, px.
+    /// Width b of the rectangle, px.
     pub width_px: f64,
     /// Perimeter of the sub-pixel outer border (rounded corners included), px.
     pub perimeter_px: f64,
-    /// Corners p1..p4 of the fitted rectangle (virtual corners of the straight sides), clockwise on
-    /// screen, p4 the mark point (the lower-right corner while the long side lies within 45° of
-    /// +u; see [`crate::geom::mark_corner_index`]), p1→p4 the bottom side.
+    /// Corners p1..p4 of the rectangle, clockwise on screen, p4 the mark point, p1→p4 the bottom
+    /// side: from [`analyze_frame`] the images of the model's corners
+    /// ([`OutlineModel::corners_mm`]: p4 at (max x, min y)); from [`analyze`] the virtual corners
+    /// of the straight sides, p4 the lower-right one while the long side lies within 45° of +u
+    /// ([`crate::geom::mark_corner_index`]).
     pub corners_px: [PointPx; 4],
     /// The sub-pixel outer border as a closed polygon, px.
     pub contour_px: Vec<PointPx>,
@@ -100,7 +115,7 @@ pub struct StageTimings {
     pub close: f64,
     /// Contour tracing with hierarchy.
     pub contours: f64,
-    /// Outer rectangle (sub-pixel side fits).
+    /// The outline: the model's registration, or the rectangle's sub-pixel side fits.
     pub rectangle: f64,
     /// Holes (sub-pixel borders and circle fits).
     pub circles: f64,
@@ -108,11 +123,30 @@ pub struct StageTimings {
     pub total: f64,
 }
 
+/// The frame's pose from [`analyze_frame`]: the registration of its model's outline and what
+/// told it from its turn by 180°.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FrameFit {
+    /// The registration (its pose is the frame's).
+    pub registration: Registration,
+    /// How the turn was told, when it was.
+    pub turn: Option<TurnEvidence>,
+}
+
+impl FrameFit {
+    /// The frame's pose.
+    pub fn pose(&self) -> &FramePose {
+        &self.registration.pose
+    }
+}
+
 /// Result of the offline measurement.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct OfflineResult {
     /// The frame's outer rectangle.
     pub outline: Outline,
+    /// The frame's pose, when its model was registered ([`analyze_frame`]).
+    pub frame: Option<FrameFit>,
     /// Holes inside the outline, largest first.
     pub holes: Vec<Hole>,
     /// Otsu level used for the binary image.
@@ -121,12 +155,61 @@ pub struct OfflineResult {
     pub timing_ms: StageTimings,
 }
 
-/// Runs the offline measurement on a grayscale photo of a bright frame on a darker background.
+/// Runs the offline measurement on a grayscale photo of a bright part on a darker background,
+/// with a rectangle fitted to its outline (for a part without a model; frames: [`analyze_frame`]).
 ///
 /// Errors: [`VisionError::ImageTooSmall`] below 16×16 px, [`VisionError::BadParameter`] for
 /// invalid parameters, [`VisionError::NoOutline`] when no closed outline of sufficient size lies
 /// fully inside the image.
 pub fn analyze(img: &GrayImage, params: &OfflineParams) -> Result<OfflineResult, VisionError> {
+    measure(img, params, None, true)
+}
+
+/// How [`analyze_frame`] tells a frame from itself turned by 180°.
+#[derive(Debug, Clone, Copy)]
+pub enum TurnCheck<'a> {
+    /// Not at all: the better-scoring turn is kept. For figures that do not depend on it (the
+    /// pixel size).
+    Either,
+    /// By the outline, then by these probes of the holes.
+    Probes(&'a HoleProbes),
+    /// By the outline, then by these holes (frame-local mm), probed at the registered scale.
+    Holes(&'a [Polygon]),
+}
+
+/// The frame model's outline to register, at a known scale (image px per mm) or a fitted one,
+/// and how the turn is told.
+#[derive(Debug, Clone, Copy)]
+pub struct ModelFit<'a> {
+    /// The outline.
+    pub model: &'a OutlineModel,
+    /// The scale, px/mm, when the camera is calibrated; `None` fits it.
+    pub px_per_mm: Option<f64>,
+    /// How the turn by 180° is told.
+    pub turn: TurnCheck<'a>,
+}
+
+/// Least [`Registration::score`] of a registered outline: a frame whose edges the model explains
+/// worse is not the model's.
+pub const MIN_FRAME_SCORE: f64 = 0.8;
+
+/// Runs the offline measurement of a frame on a grayscale photo of it (bright, on a darker
+/// background): its pose by registering its model's outline, the rectangle figures on the
+/// model's bounding rectangle, and the holes.
+///
+/// Errors: as [`analyze`], and [`VisionError::NoOutline`] when the model's outline does not fit
+/// the image ([`MIN_FRAME_SCORE`]), [`VisionError::Ambiguous`] when the frame cannot be told
+/// from itself turned by 180°.
+pub fn analyze_frame(img: &GrayImage, fit: &ModelFit, params: &OfflineParams) -> Result<OfflineResult, VisionError> {
+    measure(img, params, Some(fit), true)
+}
+
+/// [`analyze_frame`] without measuring the holes (what the online stage needs of it).
+pub(crate) fn locate_frame(img: &GrayImage, fit: &ModelFit, params: &OfflineParams) -> Result<OfflineResult, VisionError> {
+    measure(img, params, Some(fit), false)
+}
+
+fn measure(img: &GrayImage, params: &OfflineParams, fit: Option<&ModelFit>, with_holes: bool) -> Result<OfflineResult, VisionError> {
     super::require_size(img, 16, 16)?;
     let mut timing = StageTimings::default();
     let mut clock = Instant::now();
@@ -163,18 +246,28 @@ pub fn analyze(img: &GrayImage, params: &OfflineParams) -> Result<OfflineResult,
     lap(&mut timing.contours);
 
     let (outer_index, outer) = largest_outer_border(&borders, img, params)?;
-    let outline = fit_outline(img, outer)?;
+    let (outline, frame) = match fit {
+        Some(fit) => {
+            let (outline, frame) = register_outline(img, outer, fit)?;
+            (outline, Some(frame))
+        }
+        None => (fit_outline(img, outer)?, None),
+    };
     lap(&mut timing.rectangle);
 
-    let mut holes: Vec<Hole> = borders
-        .iter()
-        .filter(|c| c.is_hole && c.parent == Some(outer_index) && c.points.len() >= 4)
-        .filter_map(|c| measure_hole(img, c, params))
-        .collect();
+    let mut holes: Vec<Hole> = if with_holes {
+        borders
+            .iter()
+            .filter(|c| c.is_hole && c.parent == Some(outer_index) && c.points.len() >= 4)
+            .filter_map(|c| measure_hole(img, c, params))
+            .collect()
+    } else {
+        Vec::new()
+    };
     holes.sort_by(|a, b| b.area_px2.total_cmp(&a.area_px2));
     lap(&mut timing.circles);
     timing.total = timing.blur + timing.threshold + timing.close + timing.contours + timing.rectangle + timing.circles;
-    Ok(OfflineResult { outline, holes, threshold_level: level, timing_ms: timing })
+    Ok(OfflineResult { outline, frame, holes, threshold_level: level, timing_ms: timing })
 }
 
 /// Box (x, y, width, height) around the pixels brighter than `level` on a `step`-px grid, grown by
@@ -259,6 +352,57 @@ fn fit_outline(img: &GrayImage, outer: &Contour) -> Result<Outline, VisionError>
         corners_px: rect.corners(),
         contour_px,
     })
+}
+
+/// The outline by registering the model ([`analyze_frame`]): start poses from the sub-pixel
+/// border's moments, each registered, the better kept unless its turn by 180° is what the image
+/// shows; the rectangle figures on the model's bounding rectangle through the kept pose.
+fn register_outline(img: &GrayImage, outer: &Contour, fit: &ModelFit) -> Result<(Outline, FrameFit), VisionError> {
+    let traced = outer.points_px();
+    let (a, b) = contours::border_levels(img, &traced, 2.0);
+    let contour_px = contours::refine_border(img, &traced, (a + b) / 2.0, 2.0);
+    let model = fit.model;
+    let scale = if fit.px_per_mm.is_some() { Scale::Held } else { Scale::Free };
+    let starts = register::start_poses(model, &contour_px, fit.px_per_mm);
+    let fits: Vec<Option<Registration>> = starts.iter().map(|&start| register::register(img, model, start, scale)).collect();
+    let best = (0..fits.len())
+        .filter(|&i| fits[i].is_some())
+        .max_by(|&i, &j| {
+            let score = |k: usize| fits[k].as_ref().map_or(0.0, Registration::score);
+            score(i).total_cmp(&score(j))
+        })
+        .ok_or_else(|| VisionError::NoOutline { reason: "the frame model's outline could not be registered on the border".into() })?;
+    // The start poses come in turns by 180° of one another (half the list apart).
+    let first = fits[best].clone().expect("kept a registration");
+    let turn = fits[(best + fits.len() / 2) % fits.len()].clone();
+    let probes;
+    let (kept, turn) = match fit.turn {
+        TurnCheck::Either => (first, None),
+        TurnCheck::Probes(p) => {
+            let (kept, evidence) = register::resolve_turn(img, first, turn, Some(p)).map_err(|reason| VisionError::Ambiguous { reason })?;
+            (kept, Some(evidence))
+        }
+        TurnCheck::Holes(holes) => {
+            probes = HoleProbes::new(model, holes, first.pose.px_per_mm);
+            let (kept, evidence) = register::resolve_turn(img, first, turn, Some(&probes)).map_err(|reason| VisionError::Ambiguous { reason })?;
+            (kept, Some(evidence))
+        }
+    };
+    if kept.score() < MIN_FRAME_SCORE {
+        return Err(VisionError::NoOutline { reason: format!("the frame model's outline explains only {:.0} % of the edges (need {:.0} %)", 100.0 * kept.score(), 100.0 * MIN_FRAME_SCORE) });
+    }
+    let pose = kept.pose;
+    let (lo, hi) = model.bounding_box_mm();
+    let outline = Outline {
+        center_px: pose.to_image([(lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0]),
+        angle_deg: pose.axis_deg,
+        length_px: (hi[0] - lo[0]) * pose.px_per_mm,
+        width_px: (hi[1] - lo[1]) * pose.px_per_mm,
+        perimeter_px: contours::polygon_perimeter(&contour_px),
+        corners_px: model.corners_mm().map(|c| pose.to_image(c)),
+        contour_px,
+    };
+    Ok((outline, FrameFit { registration: kept, turn }))
 }
 
 /// Rectangle through four (nearly rectangular) corners in order: centre = mean of the corners,

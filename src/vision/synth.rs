@@ -1,8 +1,11 @@
 //! Synthetic test scenes with exactly known truth, for tests, benches and accuracy examples: a
-//! bright rounded-rectangle frame with circular, slot and rectangular holes on a darker
-//! background, anti-aliased by 8×8 supersampling of each edge pixel (pixel value = area coverage
-//! blend), plus seeded Gaussian sensor noise. Pixel (i, j) covers [i − ½, i + ½] × [j − ½, j + ½],
-//! so (0, 0) is the centre of the top-left pixel.
+//! bright frame — a rounded rectangle, or any simple polygon (notches, a tab, a slit) — with
+//! circular, slot and rectangular holes on a darker background, anti-aliased by 8×8
+//! supersampling of each edge pixel (pixel value = area coverage blend), plus seeded Gaussian
+//! sensor noise. Pixel (i, j) covers [i − ½, i + ½] × [j − ½, j + ½], so (0, 0) is the centre of
+//! the top-left pixel. A scene's frame model (outline and holes in frame-local mm, y up) and its
+//! true pose come with it ([`FrameScene::outline_mm`], [`FrameScene::holes_mm`],
+//! [`FrameScene::pose`]).
 
 use image::GrayImage;
 use rand::SeedableRng;
@@ -10,7 +13,9 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
 use super::fit::RotatedRect;
+use super::register::FramePose;
 use super::PointPx;
+use crate::geom::{P2, Polygon, Shape};
 
 /// A hole in the frame's own axes (x along the long side, y along the short side, origin at the
 /// frame centre), px.
@@ -46,10 +51,14 @@ pub enum HoleShape {
 pub struct FrameScene {
     /// Image size (width, height), px.
     pub size: (u32, u32),
-    /// The frame's bounding rectangle (centre, angle of the long side, length, width).
+    /// The frame's pose and rounded rectangle: the centre is the frame's origin, the angle its
+    /// +x axis (image sense), length and width the rounded rectangle's (unused with `outline`).
     pub frame: RotatedRect,
     /// Corner radius of the rounded rectangle, px.
     pub corner_radius: f64,
+    /// A polygon outline in frame axes (x along the frame, y as the holes'), px, in place of the
+    /// rounded rectangle.
+    pub outline: Option<Vec<PointPx>>,
     /// Holes in frame axes.
     pub holes: Vec<HoleShape>,
     /// Grey level of the frame.
@@ -79,12 +88,17 @@ impl FrameScene {
     }
 
     /// Signed distance (negative inside the metal) at an image point.
-    fn metal_distance(&self, p: PointPx) -> f64 {
+    fn metal_distance(&self, p: PointPx, outline: Option<&Shape>) -> f64 {
         let q = self.to_frame(p);
-        let r = self.corner_radius;
-        let (hx, hy) = (self.frame.length / 2.0 - r, self.frame.width / 2.0 - r);
-        let (qx, qy) = (q[0].abs() - hx, q[1].abs() - hy);
-        let outer = qx.max(0.0).hypot(qy.max(0.0)) + qx.max(qy).min(0.0) - r;
+        let outer = match outline {
+            Some(shape) => shape.signed_distance(P2::new(q[0], q[1])),
+            None => {
+                let r = self.corner_radius;
+                let (hx, hy) = (self.frame.length / 2.0 - r, self.frame.width / 2.0 - r);
+                let (qx, qy) = (q[0].abs() - hx, q[1].abs() - hy);
+                qx.max(0.0).hypot(qy.max(0.0)) + qx.max(qy).min(0.0) - r
+            }
+        };
         let hole = self.holes.iter().map(|h| hole_distance(h, q)).fold(f64::INFINITY, f64::min);
         outer.max(-hole)
     }
@@ -96,7 +110,11 @@ impl FrameScene {
         let (w, h) = self.size;
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
         let noise = Normal::new(0.0, self.noise_sigma.max(0.0)).expect("finite sigma");
-        let reach = self.frame.length.hypot(self.frame.width) / 2.0 + 2.0;
+        let outline = self.outline.as_ref().map(|pts| Shape::Polygon(Polygon::new(pts.iter().map(|p| P2::new(p[0], p[1])).collect())));
+        let reach = match &self.outline {
+            Some(pts) => pts.iter().map(|p| p[0].hypot(p[1])).fold(0.0, f64::max),
+            None => self.frame.length.hypot(self.frame.width) / 2.0,
+        } + 2.0;
         let mut out = GrayImage::new(w, h);
         for j in 0..h {
             for i in 0..w {
@@ -105,7 +123,7 @@ impl FrameScene {
                 let coverage = if far {
                     0.0
                 } else {
-                    let d = self.metal_distance(p);
+                    let d = self.metal_distance(p, outline.as_ref());
                     if d > 0.75 {
                         0.0
                     } else if d < -0.75 {
@@ -115,7 +133,7 @@ impl FrameScene {
                         for sy in 0..SS {
                             for sx in 0..SS {
                                 let s = [p[0] - 0.5 + (sx as f64 + 0.5) / SS as f64, p[1] - 0.5 + (sy as f64 + 0.5) / SS as f64];
-                                if self.metal_distance(s) < 0.0 {
+                                if self.metal_distance(s, outline.as_ref()) < 0.0 {
                                     inside += 1;
                                 }
                             }
@@ -140,6 +158,85 @@ impl FrameScene {
                 _ => None,
             })
             .collect()
+    }
+}
+
+impl FrameScene {
+    /// The frame's outline in frame axes, px (the polygon, or the rounded rectangle with its
+    /// corners tessellated to a chord error of 0.01 px).
+    fn outline_px(&self) -> Vec<PointPx> {
+        match &self.outline {
+            Some(pts) => pts.clone(),
+            None => Shape::Rect { center: P2::origin(), size: [self.frame.length, self.frame.width], angle: 0.0, corner_radius: self.corner_radius }
+                .to_polygon(0.01)
+                .points
+                .iter()
+                .map(|p| [p.x, p.y])
+                .collect(),
+        }
+    }
+
+    /// The scene's frame model: its outline in frame-local mm (y up) at `mm_per_px`.
+    pub fn outline_mm(&self, mm_per_px: f64) -> Polygon {
+        Polygon::new(self.outline_px().iter().map(|p| P2::new(p[0] * mm_per_px, -p[1] * mm_per_px)).collect())
+    }
+
+    /// The scene's frame model: its holes in frame-local mm (y up) at `mm_per_px`, tessellated to
+    /// a chord error of 0.01 px.
+    pub fn holes_mm(&self, mm_per_px: f64) -> Vec<Polygon> {
+        let shape = |h: &HoleShape| match *h {
+            HoleShape::Circle { center, radius } => Shape::Circle { center: P2::new(center[0], center[1]), radius },
+            HoleShape::Slot { a, b, radius } => {
+                let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+                Shape::Slot { center: P2::new((a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0), length: dx.hypot(dy) + 2.0 * radius, width: 2.0 * radius, angle: dy.atan2(dx) }
+            }
+            HoleShape::Rect { center, half } => Shape::Rect { center: P2::new(center[0], center[1]), size: [2.0 * half[0], 2.0 * half[1]], angle: 0.0, corner_radius: 0.0 },
+        };
+        self.holes
+            .iter()
+            .map(|h| Polygon::new(shape(h).to_polygon(0.01).points.iter().map(|p| P2::new(p.x * mm_per_px, -p.y * mm_per_px)).collect()))
+            .collect()
+    }
+
+    /// The scene's frame model as a frame-model file (TOML: the outline and holes as polygons,
+    /// frame-local mm at `mm_per_px`), named `name`.
+    pub fn model_file(&self, name: &str, mm_per_px: f64) -> String {
+        let points = |p: &Polygon| p.points.iter().map(|q| format!("[{}, {}]", q.x, q.y)).collect::<Vec<_>>().join(", ");
+        let mut text = format!("name = \"{name}\"\nthickness_mm = 1.5\n\n[outline]\nkind = \"polygon\"\npoints_mm = [{}]\n", points(&self.outline_mm(mm_per_px)));
+        for hole in self.holes_mm(mm_per_px) {
+            text += &format!("\n[[holes]]\nkind = \"polygon\"\npoints_mm = [{}]\n", points(&hole));
+        }
+        text
+    }
+
+    /// The frame's true pose for a model at `mm_per_px`.
+    pub fn pose(&self, mm_per_px: f64) -> FramePose {
+        FramePose { origin_px: self.frame.center, axis_deg: self.frame.angle_deg, px_per_mm: 1.0 / mm_per_px }
+    }
+
+    /// The same frame scaled by `k` about its origin on a `size` image, placed so that the mark
+    /// point p4 (its outline's bounding-rectangle corner at max x and max y of frame axes, the
+    /// lower-right one of a frame lying square) is at `mark`.
+    pub fn zoomed(&self, k: f64, size: (u32, u32), mark: PointPx) -> FrameScene {
+        let mut scene = self.clone();
+        scene.size = size;
+        scene.frame.length *= k;
+        scene.frame.width *= k;
+        scene.corner_radius *= k;
+        let sc = |p: PointPx| [p[0] * k, p[1] * k];
+        scene.outline = self.outline.as_ref().map(|pts| pts.iter().map(|&p| sc(p)).collect());
+        for h in &mut scene.holes {
+            *h = match *h {
+                HoleShape::Circle { center, radius } => HoleShape::Circle { center: sc(center), radius: radius * k },
+                HoleShape::Slot { a, b, radius } => HoleShape::Slot { a: sc(a), b: sc(b), radius: radius * k },
+                HoleShape::Rect { center, half } => HoleShape::Rect { center: sc(center), half: sc(half) },
+            };
+        }
+        let corner = scene.outline_px().iter().fold([f64::NEG_INFINITY; 2], |m, p| [m[0].max(p[0]), m[1].max(p[1])]);
+        scene.frame.center = [0.0, 0.0];
+        let offset = scene.to_image(corner);
+        scene.frame.center = [mark[0] - offset[0], mark[1] - offset[1]];
+        scene
     }
 }
 
@@ -168,6 +265,7 @@ pub fn offline_scene(center: PointPx, angle_deg: f64, noise_sigma: f64, seed: u6
         size: (2592, 1944),
         frame: RotatedRect { center, angle_deg, length: 1720.0, width: 840.0 },
         corner_radius: 71.0,
+        outline: None,
         holes: vec![
             circle(-700.3, -300.2, 28.0),
             circle(-640.7, -298.9, 12.0),
@@ -198,21 +296,33 @@ pub const ONLINE_MM_PER_PX: f64 = 0.04;
 /// [`ONLINE_MM_PER_PX`], placed so that its lower-right corner p4 (of the bounding rectangle) is at
 /// `mark` and its bottom side p1→p4 points along `angle_deg`.
 pub fn online_scene(mark: PointPx, angle_deg: f64, noise_sigma: f64, seed: u64) -> FrameScene {
-    let k = OFFLINE_MM_PER_PX / ONLINE_MM_PER_PX;
-    let mut scene = offline_scene([0.0, 0.0], angle_deg, noise_sigma, seed);
-    scene.size = (720, 540);
-    scene.frame.length *= k;
-    scene.frame.width *= k;
-    scene.corner_radius *= k;
-    let sc = |p: PointPx| [p[0] * k, p[1] * k];
-    for h in &mut scene.holes {
-        *h = match *h {
-            HoleShape::Circle { center, radius } => HoleShape::Circle { center: sc(center), radius: radius * k },
-            HoleShape::Slot { a, b, radius } => HoleShape::Slot { a: sc(a), b: sc(b), radius: radius * k },
-            HoleShape::Rect { center, half } => HoleShape::Rect { center: sc(center), half: sc(half) },
-        };
-    }
-    let offset = scene.to_image([scene.frame.length / 2.0, scene.frame.width / 2.0]);
-    scene.frame.center = [mark[0] - offset[0], mark[1] - offset[1]];
-    scene
+    offline_scene([0.0, 0.0], angle_deg, noise_sigma, seed).zoomed(OFFLINE_MM_PER_PX / ONLINE_MM_PER_PX, (720, 540), mark)
+}
+
+/// The twin cell's online pixel size, mm/px (6.9 µm pixels, 50 mm lens, 1775 mm away): the
+/// whole frame is in view.
+pub const CELL_ONLINE_MM_PER_PX: f64 = 0.245;
+
+/// A non-convex version of [`offline_scene`]'s frame (same holes, same 1720 × 840 px body): 60 px
+/// chamfered corners, two notches in its top side (20 and 18 px deep) and one in its bottom side
+/// (22 px), a 24 px tab on its right end, a 24 px notch in its left end, and a 6 px slit 40 px
+/// deep into its top side near the left end (an antenna break). Its outline's bounding rectangle
+/// is not centred on the frame's origin.
+pub fn notched_offline_scene(center: PointPx, angle_deg: f64, noise_sigma: f64, seed: u64) -> FrameScene {
+    let (hx, hy, c) = (860.0, 420.0, 60.0);
+    // Counter-clockwise on screen is clockwise in these y-down axes: start at the top left.
+    let outline = vec![
+        [-hx + c, -hy],
+        [-706.0, -hy], [-706.0, -hy + 40.0], [-700.0, -hy + 40.0], [-700.0, -hy],
+        [-480.0, -hy], [-480.0, -hy + 20.0], [-400.0, -hy + 20.0], [-400.0, -hy],
+        [200.0, -hy], [200.0, -hy + 18.0], [320.0, -hy + 18.0], [320.0, -hy],
+        [hx - c, -hy], [hx, -hy + c],
+        [hx, -120.0], [hx + 24.0, -120.0], [hx + 24.0, 120.0], [hx, 120.0],
+        [hx, hy - c], [hx - c, hy],
+        [20.0, hy], [20.0, hy - 22.0], [-100.0, hy - 22.0], [-100.0, hy],
+        [-hx + c, hy], [-hx, hy - c],
+        [-hx, 60.0], [-hx + 24.0, 60.0], [-hx + 24.0, -60.0], [-hx, -60.0],
+        [-hx, -hy + c],
+    ];
+    FrameScene { outline: Some(outline), ..offline_scene(center, angle_deg, noise_sigma, seed) }
 }
