@@ -173,9 +173,10 @@ fn rounded_box(hx: f64, hy: f64, r: f64, max_sagitta: f64) -> Vec<P2> {
             pts.push(P2::new(cx + r * a.cos(), cy + r * a.sin()));
         }
     }
+    // The last arc ends where the first began (to rounding, relative to the size).
     if (hy == 0.0 || hx == 0.0)
         && let (Some(first), Some(last)) = (pts.first(), pts.last())
-        && (first - last).norm() < 1e-15
+        && (first - last).norm() < 1e-12 * (hx + hy + r)
     {
         pts.pop();
     }
@@ -418,6 +419,17 @@ mod tests {
                 let (d1, d2) = (s.signed_distance(p), poly.signed_distance(p));
                 assert!((d1 - d2).abs() < 1e-5, "{s:?} at {p}: {d1} vs {d2}");
             }
+        }
+    }
+
+    #[test]
+    fn slot_polygons_are_simple_at_any_scale() {
+        // The last arc's end met the first arc's start only to rounding, which for a slot 20
+        // units wide left a near-duplicate vertex (a self-touching polygon).
+        for scale in [1e-3, 1.0, 20.0, 1e3] {
+            let slot = Shape::Slot { center: P2::new(-50.0 * scale, -300.0 * scale), length: 320.0 * scale, width: 20.0 * scale, angle: 0.0 };
+            let poly = slot.to_polygon(0.01 * scale);
+            assert_eq!(poly.self_intersection(), None, "scale {scale}: {} vertices", poly.points.len());
         }
     }
 

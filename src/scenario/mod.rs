@@ -106,11 +106,14 @@ pub struct Placement {
     pub misplaced_offset_mm: f64,
     /// Rotation play of a misplaced frame, ± degrees.
     pub misplaced_angle_deg: f64,
+    /// Fraction of trials (0–1) whose frame is laid turned by a further 180° (loaded the wrong way
+    /// round): the cell must tell it from its turn and place it the right way round.
+    pub turned_fraction: f64,
 }
 
 impl Default for Placement {
     fn default() -> Self {
-        Placement { offset_mm: 3.0, angle_deg: 5.0, misplaced_fraction: 0.0, misplaced_offset_mm: 6.0, misplaced_angle_deg: 20.0 }
+        Placement { offset_mm: 3.0, angle_deg: 5.0, misplaced_fraction: 0.0, misplaced_offset_mm: 6.0, misplaced_angle_deg: 20.0, turned_fraction: 0.0 }
     }
 }
 
@@ -615,6 +618,7 @@ fn validate(src: &SourceText, s: &ScenarioFile) -> Result<(), InputError> {
     check_range(src, "placement.misplaced_fraction", p.misplaced_fraction, 0.0, 1.0)?;
     check_range(src, "placement.misplaced_offset_mm", p.misplaced_offset_mm, 0.0, 100.0)?;
     check_range(src, "placement.misplaced_angle_deg", p.misplaced_angle_deg, 0.0, 180.0)?;
+    check_range(src, "placement.turned_fraction", p.turned_fraction, 0.0, 1.0)?;
     validate_camera(src, "offline", &s.cameras.offline)?;
     validate_camera(src, "online", &s.cameras.online)?;
     let l = &s.light;

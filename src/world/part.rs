@@ -229,15 +229,20 @@ impl FrameMesh {
 }
 
 /// Draw a frame's pose in the pocket (relative to the pocket floor's centre): uniform within the
-/// scenario's play, or within the misplaced tail's for a `misplaced_fraction` of draws; the
-/// offset is then clamped so that the rotated outline stays inside the pocket.
+/// scenario's play, or within the misplaced tail's for a `misplaced_fraction` of draws, turned
+/// by a further 180° for a `turned_fraction` of draws; the offset is then clamped so that the
+/// rotated outline stays inside the pocket.
 pub(crate) fn draw_placement(rng: &mut ChaCha8Rng, placement: &Placement, pallet: &Pallet, model: &FrameModel) -> Isometry3<f64> {
     let misplaced = rng.random::<f64>() < placement.misplaced_fraction;
     let (off_mm, ang_deg) =
         if misplaced { (placement.misplaced_offset_mm, placement.misplaced_angle_deg) } else { (placement.offset_mm, placement.angle_deg) };
     let dx = rng.random_range(-1.0..=1.0) * off_mm * 1e-3;
     let dy = rng.random_range(-1.0..=1.0) * off_mm * 1e-3;
-    let th = rng.random_range(-1.0..=1.0) * ang_deg.to_radians();
+    let mut th = rng.random_range(-1.0..=1.0) * ang_deg.to_radians();
+    // Drawn only where asked for, so that the other draws stay what they were.
+    if placement.turned_fraction > 0.0 && rng.random::<f64>() < placement.turned_fraction {
+        th += std::f64::consts::PI;
+    }
     let (c, s) = (th.cos(), th.sin());
     let outline = model.outline.to_polygon(1e-4);
     let (mut hx, mut hy) = (0.0f64, 0.0f64);
