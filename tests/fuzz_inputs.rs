@@ -22,7 +22,7 @@ use celltwin::calib::{OutlierRule, fit_nine_point, parse_pairs_csv};
 use celltwin::scenario::dxf::{DxfOptions, parse_bytes};
 use celltwin::scenario::{FrameModel, Scenario};
 use celltwin::sweep::{self, Axis, Plan, RunnerError, ScenarioSource, Shard, SweepOptions, TrialOutcome, TrialRunner, files};
-use celltwin::vision::{self, LocateParams, OfflineParams, Template};
+use celltwin::vision::{self, LocateParams, ModelFit, OfflineParams, OutlineModel, Template, TurnCheck};
 use fuzz_common::*;
 use proptest::prelude::*;
 
@@ -492,8 +492,12 @@ fn png_seeds() -> &'static (Vec<Vec<u8>>, Template) {
             img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png).unwrap();
             png
         };
-        let offline = offline_scene([1296.0, 972.0], -4.0, 0.0, 77).render();
-        let template = Template::from_outline(&vision::analyze(&offline, &OfflineParams::default()).unwrap().outline, OFFLINE_MM_PER_PX, ONLINE_MM_PER_PX, 900.0).unwrap();
+        let scene = offline_scene([1296.0, 972.0], -4.0, 0.0, 77);
+        let offline = scene.render();
+        let model = OutlineModel::new(&scene.outline_mm(OFFLINE_MM_PER_PX)).unwrap();
+        let holes = scene.holes_mm(OFFLINE_MM_PER_PX);
+        let fit = ModelFit { model: &model, px_per_mm: None, turn: TurnCheck::Holes(&holes) };
+        let template = Template::from_offline(&vision::analyze_frame(&offline, &fit, &OfflineParams::default()).unwrap(), &model, ONLINE_MM_PER_PX, 900.0).unwrap();
         let online = online_scene([500.3, 380.7], 5.0, 0.0, 1).render();
         let small = image::imageops::resize(&offline, 648, 486, image::imageops::FilterType::Triangle);
         let rgba = image::DynamicImage::ImageRgba8(image::RgbaImage::from_fn(40, 30, |u, v| image::Rgba([(u * 6) as u8, (v * 8) as u8, 128, 200])));

@@ -1,7 +1,10 @@
-//! `celltwin check FILE`: validate a frame model (TOML or a DXF drawing) or a scenario.
+//! `celltwin check FILE`: validate a frame model (TOML or a DXF drawing) or a scenario, and
+//! refuse a frame model that the cell could not tell from itself turned by 180° (its outline and
+//! holes alike turned).
 
 use std::path::PathBuf;
 
+use celltwin::control::changeover::check_turn_distinct;
 use celltwin::scenario::Scenario;
 use celltwin::scenario::dxf::DEFAULT_DXF_THICKNESS_MM;
 
@@ -23,9 +26,13 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<i32> {
     if is_scenario {
         anyhow::ensure!(args.layers.is_empty(), "{}: --layer applies to a DXF drawing, not a scenario", args.file.display());
         let s = Scenario::load(&args.file)?;
+        for m in &s.frames {
+            check_turn_distinct(m, s.spec.cameras.online.mm_per_px())?;
+        }
         println!("{}: scenario `{}` is valid ({} frame models, {} trials)", args.file.display(), s.spec.name, s.frames.len(), s.spec.trials);
     } else {
         let m = super::analyze::load_frame(&args.file, DEFAULT_DXF_THICKNESS_MM, &args.layers)?;
+        check_turn_distinct(&m, Scenario::default_embedded()?.spec.cameras.online.mm_per_px())?;
         println!(
             "{}: frame model `{}` is valid ({} holes, {:.1} g, perimeter {:.2} mm)",
             args.file.display(),

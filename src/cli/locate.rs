@@ -27,7 +27,7 @@ const MAX_TEMPLATE_OFFSET_PX: f64 = 1e6;
 pub fn run(args: &LocateArgs) -> anyhow::Result<i32> {
     let img = vision::load_gray(&args.image)?;
     let template = Template::load(&args.template)?;
-    if let Some(p) = template.points.iter().find(|p| p[0].abs().max(p[1].abs()) > MAX_TEMPLATE_OFFSET_PX) {
+    if let Some(p) = template.points().iter().find(|p| p[0].abs().max(p[1].abs()) > MAX_TEMPLATE_OFFSET_PX) {
         anyhow::bail!("{}: template point ({}, {}) px lies beyond ±{MAX_TEMPLATE_OFFSET_PX} px of p4; expected a frame's outline near p4", args.template.display(), p[0], p[1]);
     }
     let start = std::time::Instant::now();
