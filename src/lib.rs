@@ -6,6 +6,7 @@
 
 pub mod calib;
 pub mod control;
+pub mod fit;
 pub mod geom;
 pub mod grasp;
 pub mod metrics;

@@ -9,8 +9,10 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use celltwin::control::changeover::{TEMPLATE_EXTENT_PX, grasp_input};
-use celltwin::grasp::{GraspPlan, NozzleSquare, SearchMode, SearchParams, plan_grasp};
+use celltwin::control::changeover::{TEMPLATE_EXTENT_PX, local_mm};
+use celltwin::fit::{self, CupPlan};
+use celltwin::control::{GammaBound, bounded_grasp};
+use celltwin::grasp::{GraspPlan, SearchMode};
 use celltwin::scenario::{FrameModel, Scenario};
 use celltwin::trial::calibrate::{offline_pose, pixel_calibration};
 use celltwin::trial::imaging::Imaging;
@@ -68,6 +70,9 @@ pub struct AnalyzeArgs {
     /// Extent of the template around p4, online px.
     #[arg(long, default_value_t = TEMPLATE_EXTENT_PX)]
     pub template_extent_px: f64,
+    /// The online locate the fit check's view must serve (`--frame`): `outline` or `template`.
+    #[arg(long, value_enum, default_value = "outline")]
+    pub locate: super::run::LocateArg,
 }
 
 /// Runs the measurement (and the plan) and prints it.
@@ -81,20 +86,22 @@ pub fn run(args: &AnalyzeArgs) -> anyhow::Result<i32> {
         Some(path) => Scenario::load(path)?,
         None => Scenario::default_embedded()?,
     };
-    let (img, mm_per_px, source) = match (&args.image, &args.frame) {
-        (Some(path), _) => (vision::load_gray(path)?, args.mm_per_px, path.clone()),
+    let (img, mm_per_px, source, model) = match (&args.image, &args.frame) {
+        (Some(path), _) => (vision::load_gray(path)?, args.mm_per_px, path.clone(), None),
         (None, Some(path)) => {
-            let (img, d) = photograph(path, args, &scenario)?;
-            (img, Some(d), path.clone())
+            let model = load_model(path, args.thickness_mm)?;
+            let (img, d) = photograph(&model, args, &scenario)?;
+            (img, Some(d), path.clone(), Some(model))
         }
         (None, None) => unreachable!("clap requires --image or --frame"),
     };
     let result = vision::analyze(&img, &OfflineParams::default())?;
     let online_mm_per_px = args.online_mm_per_px.unwrap_or_else(|| scenario.spec.cameras.online.mm_per_px());
-    let plan = match mm_per_px {
+    let planned = match mm_per_px {
         Some(d) => Some(plan(&result, d, &scenario, &args.search)?),
         None => None,
     };
+    let plan = planned.as_ref().map(|(p, _)| p.clone());
     if let Some(path) = &args.template_out {
         let d = mm_per_px.context("--template-out needs the pixel size")?;
         Template::from_outline(&result.outline, d, online_mm_per_px, args.template_extent_px)?.save(path)?;
@@ -111,29 +118,48 @@ pub fn run(args: &AnalyzeArgs) -> anyhow::Result<i32> {
         let cups = plan.as_ref().zip(mm_per_px).map(|(p, d)| (p, scenario.spec.suction.nozzle_radius_mm / d));
         draw(&img, &result, cups, path)?;
     }
+    // With a frame model and its plan, the model against the scenario's cell (fit before physics).
+    let fitted = match (&model, &planned, mm_per_px) {
+        (Some(m), Some((p, bound)), Some(d)) => {
+            let radius = scenario.spec.suction.nozzle_radius_mm;
+            let cups = p.nozzles.map(|n| local_mm(&result, [n.x, n.y], d));
+            Some(fit::check(&scenario.spec, m, &CupPlan::from_photo(p, bound, cups, d, radius), args.locate.method()))
+        }
+        _ => None,
+    };
+    if let Some(f) = &fitted {
+        report["fit"] = serde_json::to_value(f)?;
+    }
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
         print_summary(&source, &result, plan.as_ref(), mm_per_px);
+        if let Some(f) = &fitted {
+            super::check::print_fit(f, &args.scenario.as_ref().map_or("the default scenario".to_string(), |p| p.display().to_string()));
+        }
     }
-    Ok(match &plan {
-        Some(p) if !p.feasible => 1,
+    Ok(match (&plan, &fitted) {
+        (Some(p), _) if !p.feasible => 1,
+        (_, Some(f)) if !f.fits() => 1,
         _ => 0,
     })
 }
 
-/// The offline camera's photo of the frame model at `path` on its stand (a seeded pose from the
-/// scenario's seed), and the pixel size: `--mm-per-px`, or eq. 8 over ten photos against the
-/// drawing's outline.
-fn photograph(path: &Path, args: &AnalyzeArgs, scenario: &Scenario) -> anyhow::Result<(GrayImage, f64)> {
-    let model = if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("dxf")) {
-        let opts = celltwin::scenario::dxf::DxfOptions { thickness_mm: args.thickness_mm, ..Default::default() };
+/// A frame model: TOML, or a DXF drawing `thickness_mm` thick.
+pub fn load_model(path: &Path, thickness_mm: f64) -> anyhow::Result<FrameModel> {
+    Ok(if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("dxf")) {
+        let opts = celltwin::scenario::dxf::DxfOptions { thickness_mm, ..Default::default() };
         celltwin::scenario::dxf::load(path, &opts)?
     } else {
         FrameModel::load(path)?
-    };
+    })
+}
+
+/// The offline camera's photo of `model` on its stand (a seeded pose from the scenario's seed),
+/// and the pixel size: `--mm-per-px`, or eq. 8 over ten photos against the drawing's outline.
+fn photograph(model: &FrameModel, args: &AnalyzeArgs, scenario: &Scenario) -> anyhow::Result<(GrayImage, f64)> {
     let mut scenario = scenario.clone();
-    scenario.frames = vec![model];
+    scenario.frames = vec![model.clone()];
     let imaging = Imaging::new(&scenario)?;
     let mut rng = ChaCha8Rng::seed_from_u64(scenario.spec.seed);
     let d = match args.mm_per_px {
@@ -144,14 +170,11 @@ fn photograph(path: &Path, args: &AnalyzeArgs, scenario: &Scenario) -> anyhow::R
     Ok((imaging.offline_photo(&scenario, 0, pose, &mut rng)?, d))
 }
 
-/// The grasp plan for the measured frame with the scenario's suction head at `d` mm/px.
-fn plan(result: &OfflineResult, d: f64, scenario: &Scenario, search: &str) -> anyhow::Result<GraspPlan> {
-    let s = &scenario.spec.suction;
-    let square = NozzleSquare { pitch: s.pitch_mm / d, radius: s.nozzle_radius_mm / d };
+/// The grasp plan for the measured frame with the scenario's suction head at `d` mm/px, its cup
+/// angle bounded by the cups' adjust range less the scenario's rotation play.
+fn plan(result: &OfflineResult, d: f64, scenario: &Scenario, search: &str) -> anyhow::Result<(GraspPlan, GammaBound)> {
     let mode = if search == "paper" { SearchMode::Paper } else { SearchMode::MaxClearance };
-    let mut params = SearchParams::new(mode, &square);
-    params.max_rotation_rad = s.adjust_range_deg.to_radians();
-    Ok(plan_grasp(&grasp_input(result), &square, &params)?)
+    Ok(bounded_grasp(result, d, &scenario.spec.suction, scenario.spec.placement.angle_deg, mode)?)
 }
 
 /// The `grasp` object of the report.

@@ -56,6 +56,16 @@ pub enum LocateArg {
     Outline,
 }
 
+impl LocateArg {
+    /// The locate method this value names.
+    pub fn method(self) -> LocateMethod {
+        match self {
+            LocateArg::Template => LocateMethod::Template,
+            LocateArg::Outline => LocateMethod::Outline,
+        }
+    }
+}
+
 /// `--compensation` values.
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
 pub enum CompensationArg {
@@ -69,10 +79,7 @@ impl RunArgs {
     /// The pipeline options the flags select.
     pub fn options(&self) -> PipelineOptions {
         PipelineOptions {
-            locate: match self.locate {
-                LocateArg::Template => LocateMethod::Template,
-                LocateArg::Outline => LocateMethod::Outline,
-            },
+            locate: self.locate.method(),
             compensation: match self.compensation {
                 CompensationArg::Vector => Compensation::Vector,
                 CompensationArg::Paper => Compensation::Paper,

@@ -10,7 +10,7 @@ use super::ControlError;
 use super::guidance::{MarkOffset, offline_mark};
 use crate::calib::{PixelScale, pixel_scale};
 use crate::geom::{P2, Polygon};
-use crate::grasp::{GraspInput, GraspPlan, HoleShape, NozzleSquare, OutlineMeasure, SearchMode, SearchParams, plan_grasp};
+use crate::grasp::{GraspInput, GraspPlan, HoleShape, NozzleSquare, OutlineMeasure, SearchMode, SearchParams, plan_within_bound};
 use crate::scenario::Suction;
 use crate::vision::{OfflineParams, OfflineResult, PointPx, Template, analyze};
 
@@ -40,6 +40,8 @@ pub struct FramePlan {
     pub template: Template,
     /// The frame's nominal thickness (from its drawing), mm.
     pub thickness_mm: f64,
+    /// The bound the plan's cup angle was searched within.
+    pub gamma_bound: GammaBound,
 }
 
 /// Eq. 8 over several offline photos (Table 8): the paper's `C_pixel = 2(a + b)` of each photo's
@@ -77,13 +79,44 @@ pub fn grasp_input(offline: &OfflineResult) -> GraspInput {
     }
 }
 
-/// Plan a frame model from one offline photo: measure it, plan the grasp with `mode` for the
-/// nominal suction head (scaled by the calibrated `d_p_mm_per_px`), and build the online template
-/// at `online_mm_per_px`; `thickness_mm` is the drawing's.
-pub fn plan_frame(model: &str, thickness_mm: f64, image: &GrayImage, d_p_mm_per_px: f64, online_mm_per_px: f64, suction: &Suction, mode: SearchMode) -> Result<FramePlan, ControlError> {
-    let offline = analyze(image, &OfflineParams::default())?;
+/// The bound on the plan's cup angle: the cups' adjust range less the placement's rotation play.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct GammaBound {
+    /// The bound on |γ|, degrees.
+    pub bound_deg: f64,
+    /// Whether the plan's |γ| is within it (false: no hole-free placement is).
+    pub within: bool,
+    /// The clearance of the best plan within the whole adjust range, when the bound traded
+    /// clearance away, mm.
+    pub wider_clearance_mm: Option<f64>,
+    /// That plan's γ, degrees.
+    pub wider_gamma_deg: Option<f64>,
+}
+
+/// Plan the grasp of a measured frame (px) with `mode` for the nominal suction head at
+/// `d_p_mm_per_px`, keeping |γ| within the cups' adjust range less `angle_play_deg`, the
+/// placement's rotation play, where a hole-free placement allows (see
+/// [`crate::grasp::plan_within_bound`]).
+pub fn bounded_grasp(offline: &OfflineResult, d_p_mm_per_px: f64, suction: &Suction, angle_play_deg: f64, mode: SearchMode) -> Result<(GraspPlan, GammaBound), ControlError> {
     let square = NozzleSquare { pitch: suction.pitch_mm / d_p_mm_per_px, radius: suction.nozzle_radius_mm / d_p_mm_per_px };
-    let grasp = plan_grasp(&grasp_input(&offline), &square, &SearchParams::new(mode, &square))?;
+    let range = suction.adjust_range_deg;
+    let b = plan_within_bound(&grasp_input(offline), &square, &SearchParams::new(mode, &square), (range - angle_play_deg).max(0.0).to_radians(), range.to_radians())?;
+    let bound = GammaBound {
+        bound_deg: b.bound_rad.to_degrees(),
+        within: b.within_bound,
+        wider_clearance_mm: b.wider.as_ref().map(|w| w.clearance * d_p_mm_per_px),
+        wider_gamma_deg: b.wider.as_ref().map(|w| w.gamma.to_degrees()),
+    };
+    Ok((b.plan, bound))
+}
+
+/// Plan a frame model from one offline photo: measure it, plan the grasp with `mode` for the
+/// nominal suction head (scaled by the calibrated `d_p_mm_per_px`) with |γ| bounded by the cups'
+/// adjust range less `angle_play_deg` ([`bounded_grasp`]), and build the online template at
+/// `online_mm_per_px`; `thickness_mm` is the drawing's.
+pub fn plan_frame(model: &str, thickness_mm: f64, image: &GrayImage, d_p_mm_per_px: f64, online_mm_per_px: f64, suction: &Suction, angle_play_deg: f64, mode: SearchMode) -> Result<FramePlan, ControlError> {
+    let offline = analyze(image, &OfflineParams::default())?;
+    let (grasp, gamma_bound) = bounded_grasp(&offline, d_p_mm_per_px, suction, angle_play_deg, mode)?;
     if !grasp.feasible {
         return Err(ControlError::NoFeasibleGrasp { model: model.to_string(), overlap_mm2: grasp.overlap_area * d_p_mm_per_px * d_p_mm_per_px });
     }
@@ -94,10 +127,7 @@ pub fn plan_frame(model: &str, thickness_mm: f64, image: &GrayImage, d_p_mm_per_
         MarkOffset { d_offline_mm: d * d_p_mm_per_px, vartheta_deg: t }
     };
     let grip_px = [grasp.center.x, grasp.center.y];
-    let (s, c) = o.angle_deg.to_radians().sin_cos();
-    let (du, dv) = (grip_px[0] - o.center_px[0], grip_px[1] - o.center_px[1]);
-    // Image axes along and across the frame; image v points down, the frame's y up.
-    let grip_local_mm = [(du * c + dv * s) * d_p_mm_per_px, -(-du * s + dv * c) * d_p_mm_per_px];
+    let grip_local_mm = local_mm(&offline, grip_px, d_p_mm_per_px);
     let template = Template::from_outline(o, d_p_mm_per_px, online_mm_per_px, TEMPLATE_EXTENT_PX)?;
     Ok(FramePlan {
         model: model.to_string(),
@@ -109,7 +139,18 @@ pub fn plan_frame(model: &str, thickness_mm: f64, image: &GrayImage, d_p_mm_per_
         template,
         offline,
         thickness_mm,
+        gamma_bound,
     })
+}
+
+/// An offline image point in the frame's local coordinates as measured (x along its length,
+/// y across, origin at the outline centre), mm.
+pub fn local_mm(offline: &OfflineResult, p: PointPx, d_p_mm_per_px: f64) -> [f64; 2] {
+    let o = &offline.outline;
+    let (s, c) = o.angle_deg.to_radians().sin_cos();
+    let (du, dv) = (p[0] - o.center_px[0], p[1] - o.center_px[1]);
+    // Image axes along and across the frame; image v points down, the frame's y up.
+    [(du * c + dv * s) * d_p_mm_per_px, -(-du * s + dv * c) * d_p_mm_per_px]
 }
 
 /// The summary of a frame plan that reports carry (Table 7's columns and the plan).
@@ -131,6 +172,9 @@ pub struct FramePlanSummary {
     pub gamma_deg: f64,
     /// Smallest cup-to-edge clearance of the plan, mm.
     pub clearance_mm: f64,
+    /// The bound on |γ| the plan was searched within (absent in reports written before it).
+    #[serde(default)]
+    pub gamma_bound: Option<GammaBound>,
 }
 
 impl FramePlan {
@@ -145,6 +189,13 @@ impl FramePlan {
             vartheta_deg: self.grip.vartheta_deg,
             gamma_deg: self.gamma_deg,
             clearance_mm: self.grasp.clearance * d_p_mm_per_px,
+            gamma_bound: Some(self.gamma_bound),
         }
+    }
+
+    /// The planned nozzle cups' centres in the frame's local coordinates as measured, mm
+    /// (numbered as [`GraspPlan::nozzles`]).
+    pub fn cups_local_mm(&self, d_p_mm_per_px: f64) -> [[f64; 2]; 4] {
+        self.grasp.nozzles.map(|n| local_mm(&self.offline, [n.x, n.y], d_p_mm_per_px))
     }
 }

@@ -19,7 +19,7 @@ pub mod guidance;
 
 use image::GrayImage;
 
-pub use changeover::{FramePlan, FramePlanSummary, pixel_calibration, plan_frame};
+pub use changeover::{FramePlan, FramePlanSummary, GammaBound, bounded_grasp, pixel_calibration, plan_frame};
 pub use cycle::{CellConfig, CellSetup, CycleFault, CycleReport, Guidance, LoadCycle, LocateMethod, PoseMm, StageWall};
 pub use guidance::{Compensation, MarkOffset};
 

@@ -189,6 +189,36 @@ pub fn plan_grasp(input: &GraspInput, square: &NozzleSquare, params: &SearchPara
     })
 }
 
+/// A plan whose cup angle was bounded: the cups' adjust range less the placement play, so that
+/// every placement within the play can still be gripped square.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BoundedPlan {
+    /// The plan to use: the best within the bound, or, when no placement within it avoids every
+    /// hole, the best within the whole range (then `within_bound` is false).
+    pub plan: GraspPlan,
+    /// The bound on |γ|, radians.
+    pub bound_rad: f64,
+    /// Whether |γ| of `plan` is within the bound.
+    pub within_bound: bool,
+    /// The best plan within the whole range, when it is clear of the holes by more than `plan`
+    /// (the clearance the bound traded away).
+    pub wider: Option<GraspPlan>,
+}
+
+/// Plan the grasp with |γ| at most `bound_rad` (and `params.max_rotation_rad` ignored), then
+/// within `range_rad` too, to say what the bound cost (see [`BoundedPlan`]).
+pub fn plan_within_bound(input: &GraspInput, square: &NozzleSquare, params: &SearchParams, bound_rad: f64, range_rad: f64) -> Result<BoundedPlan, GraspError> {
+    let bound_rad = bound_rad.clamp(0.0, range_rad.max(0.0));
+    let bounded = plan_grasp(input, square, &SearchParams { max_rotation_rad: bound_rad, ..*params })?;
+    let wide = if range_rad > bound_rad { Some(plan_grasp(input, square, &SearchParams { max_rotation_rad: range_rad, ..*params })?) } else { None };
+    let tie = search::CLEARANCE_TIE * square.radius;
+    Ok(match wide {
+        Some(w) if w.feasible && !bounded.feasible => BoundedPlan { plan: w, bound_rad, within_bound: false, wider: None },
+        Some(w) if w.feasible && w.clearance > bounded.clearance + tie => BoundedPlan { plan: bounded, bound_rad, within_bound: true, wider: Some(w) },
+        _ => BoundedPlan { plan: bounded, bound_rad, within_bound: true, wider: None },
+    })
+}
+
 /// Plan the grasp with both searches (`params.mode` is ignored).
 pub fn compare_modes(input: &GraspInput, square: &NozzleSquare, params: &SearchParams) -> Result<ModeComparison, GraspError> {
     search::validate(input, square, params)?;

@@ -13,7 +13,7 @@ use crate::geom::{P2, Polygon};
 /// Clearances closer than this fraction of the cup radius count as equal (the first in the
 /// search order, the one nearer the centre, wins): about the offline vision's measurement error,
 /// so that noise does not flip the choice between near-equal placements.
-const CLEARANCE_TIE: f64 = 0.01;
+pub(super) const CLEARANCE_TIE: f64 = 0.01;
 /// A cup whose clearance is at least minus this fraction of its radius touches at most: its
 /// overlap S is rounding (far below [`area_tolerance`]).
 const CONTACT: f64 = 1e-9;

@@ -11,6 +11,7 @@ use std::path::{Path, PathBuf};
 use base64::Engine as _;
 
 use crate::sweep::{self, Manifest, Summary, SweepError, TrialRecord};
+use crate::trial::forensics::Forensics;
 
 /// Renders shown per failure class; the rest are counted.
 const RENDERS_PER_CLASS: usize = 12;
@@ -152,6 +153,7 @@ fn failures(h: &mut String, dir: &Path, summary: &Summary, records: &[TrialRecor
         write!(h, "<tr><td class=\"l\">{}</td><td>{}</td><td class=\"l\">{}</td></tr>", escape(class), recs.len(), points.iter().map(u32::to_string).collect::<Vec<_>>().join(", ")).unwrap();
     }
     h.push_str("</table>");
+    causes_table(h, &by_class);
     for (class, recs) in &by_class {
         write!(h, "<h3>{}</h3><div>", escape(class)).unwrap();
         for r in recs.iter().take(RENDERS_PER_CLASS) {
@@ -169,6 +171,32 @@ fn failures(h: &mut String, dir: &Path, summary: &Summary, records: &[TrialRecor
         h.push_str("</div>");
     }
     Ok(())
+}
+
+/// A record's forensics (`None` for records written before trials kept them).
+fn forensics_of(r: &TrialRecord) -> Option<Forensics> {
+    r.outcome.extra.get("forensics").and_then(|v| serde_json::from_value(v.clone()).ok())
+}
+
+/// The failures counted by the stage and the physical cause their forensics name.
+fn causes_table(h: &mut String, by_class: &BTreeMap<&str, Vec<&TrialRecord>>) {
+    let mut counts: BTreeMap<(&str, String, String), Vec<u64>> = BTreeMap::new();
+    for (class, recs) in by_class {
+        for r in recs {
+            let (stage, cause) = match forensics_of(r).and_then(|f| f.finding) {
+                Some(f) => (f.stage.name().to_string(), f.cause.name().to_string()),
+                None => ("–".to_string(), "no forensics in the record".to_string()),
+            };
+            counts.entry((class, stage, cause)).or_default().push(r.trial_id);
+        }
+    }
+    h.push_str("<h3>By stage and physical cause</h3><table><tr><th class=\"l\">class</th><th class=\"l\">stage</th><th class=\"l\">cause</th><th>trials</th><th class=\"l\">trial ids</th></tr>");
+    for ((class, stage, cause), ids) in &counts {
+        let shown: Vec<String> = ids.iter().take(20).map(u64::to_string).collect();
+        let more = if ids.len() > 20 { format!(" … ({} more)", ids.len() - 20) } else { String::new() };
+        write!(h, "<tr><td class=\"l\">{}</td><td class=\"l\">{}</td><td class=\"l\">{}</td><td>{}</td><td class=\"l\">{}{more}</td></tr>", escape(class), escape(stage), escape(cause), ids.len(), shown.join(", ")).unwrap();
+    }
+    h.push_str("</table>");
 }
 
 /// A render as PNG bytes, scaled down to [`THUMBNAIL_WIDTH_PX`] when wider (the full-size file

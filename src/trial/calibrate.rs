@@ -285,7 +285,7 @@ pub fn offline_stability(scenario: &Scenario, imaging: &Imaging, d_p_mm_per_px: 
             // Table 7's four placements lie across the field of view.
             let pose = (dx * 10.0, dy * 10.0, rng.random_range(-0.05..=0.05));
             let photo = imaging.offline_photo(scenario, k, pose, rng)?;
-            let plan = control::plan_frame(&model.name, model.thickness_m * 1e3, &photo, d_p_mm_per_px, online_mm_per_px, &scenario.spec.suction, crate::grasp::SearchMode::MaxClearance)?;
+            let plan = control::plan_frame(&model.name, model.thickness_m * 1e3, &photo, d_p_mm_per_px, online_mm_per_px, &scenario.spec.suction, scenario.spec.placement.angle_deg, crate::grasp::SearchMode::MaxClearance)?;
             let s = plan.summary(d_p_mm_per_px);
             rows.push(StabilityRow { model: s.model, grip_px: s.grip_px, p4_px: s.p4_px, d_offline_px: s.d_offline_px });
         }

@@ -10,6 +10,7 @@
 //! read afterwards to classify the outcome. Only this module and `metrics` read the truth.
 
 pub mod calibrate;
+pub mod forensics;
 pub mod imaging;
 pub mod overlay;
 
@@ -136,7 +137,7 @@ impl Twin {
             .enumerate()
             .map(|(k, model)| {
                 let photo = imaging.offline_photo(scenario, k, offline_pose(&mut rng), &mut rng)?;
-                Ok(control::plan_frame(&model.name, model.thickness_m * 1e3, &photo, d_p, (d_x + d_y) / 2.0, &scenario.spec.suction, SearchMode::MaxClearance)?)
+                Ok(control::plan_frame(&model.name, model.thickness_m * 1e3, &photo, d_p, (d_x + d_y) / 2.0, &scenario.spec.suction, scenario.spec.placement.angle_deg, SearchMode::MaxClearance)?)
             })
             .collect::<Result<Vec<FramePlan>, TrialError>>()?;
         let config = control::CellConfig { locate_method: options.locate, compensation: options.compensation, ..control::CellConfig::from_spec(&scenario.spec) };
@@ -233,6 +234,7 @@ impl Twin {
             rng: stream(self.scenario.spec.seed ^ SENSOR_STREAM, index),
             capture: None,
             render_s: 0.0,
+            recorder: forensics::Recorder::new(frame),
         };
         if load == 0 {
             // Reset and pending state: the head waits over the photo position.
@@ -257,10 +259,22 @@ impl Twin {
         let truth = cell.world.truth();
         let frame = truth.frames.iter().find(|f| f.id == frame).ok_or_else(|| TrialError::Stuck { what: "the trial's frame is missing".into() })?;
         let placed = frame.placed.map(|p| pose_mm(&p));
+        let mut outcome = classify(&report, placed.as_ref(), truth.seal.drops, &self.scenario);
+        let context = forensics::Context {
+            model: &self.scenario.frames[model],
+            spec: &self.scenario.spec,
+            report: &report,
+            gamma_deg: self.setup.plans[model].gamma_deg,
+            class: outcome.class,
+        };
+        let forensics = cell.recorder.finish(cell.world, &context);
+        if let Some(f) = &forensics.finding {
+            outcome.cause = format!("{} — {} ({}): {}", outcome.cause, f.cause.name(), f.stage.name(), f.summary);
+        }
         let record = TrialRecord {
             trial: index,
             model: self.scenario.frames[model].name.clone(),
-            outcome: classify(&report, placed.as_ref(), truth.seal.drops, &self.scenario),
+            outcome,
             cycle_s: report.cycle_s(),
             vision_error: capture.as_ref().zip(report.guidance.as_ref()).map(|(c, g)| {
                 let t = pose_mm(&c.frame_pose);
@@ -268,6 +282,7 @@ impl Twin {
             }),
             truth: TrialTruth { frame_at_capture: capture.as_ref().map(|c| pose_mm(&c.frame_pose)), frame_at_pick, placed, drops: truth.seal.drops },
             pipeline: report,
+            forensics: Some(forensics),
         };
         let wall = StageTimes {
             physics_s,
@@ -310,12 +325,15 @@ pub struct TrialCell<'a> {
     render_s: f64,
     /// The frame's true pose when the vacuum was first switched on.
     frame_at_pick: Option<PlanarPose>,
+    /// The truth taken along for the forensics.
+    recorder: forensics::Recorder,
 }
 
 impl TrialCell<'_> {
     /// Advance the world one step.
     fn step_world(&mut self) {
         self.world.step();
+        self.recorder.after_step(self.world);
     }
 
     /// The truth about this load's frame.
@@ -326,6 +344,7 @@ impl TrialCell<'_> {
 
 impl CellIo for TrialCell<'_> {
     fn move_gantry(&mut self, target: GantryTarget) -> Result<(), WorldError> {
+        self.recorder.on_move(self.world);
         self.world.port().move_gantry(target)
     }
     fn move_arm(&mut self, joints_rad: [f64; 6]) -> Result<(), WorldError> {
@@ -335,6 +354,7 @@ impl CellIo for TrialCell<'_> {
         if on && self.frame_at_pick.is_none() {
             self.frame_at_pick = self.frame_truth().map(|f| pose_mm(&f.pose));
         }
+        self.recorder.on_vacuum(self.world, on);
         self.world.port().set_vacuum(on);
     }
     fn set_clamp(&mut self, station: Station, closed: bool) {
@@ -373,6 +393,7 @@ impl Camera for TrialCell<'_> {
         let scene = self.twin.imaging.world_scene(scenario, &self.world.visual_poses(), light);
         let image = self.twin.imaging.shoot(&scene, &view, &spec.cameras.online, &mut self.rng).map_err(|e| ControlError::Capture { camera, reason: e.to_string() })?;
         let frame_pose = truth.frames.iter().find(|f| f.id == self.frame).map(|f| f.pose).unwrap_or_else(Isometry3::identity);
+        self.recorder.on_capture(self.world);
         self.capture = Some(Capture { image: image.clone(), camera: view, frame_pose });
         self.render_s += started.elapsed().as_secs_f64();
         Ok(image)
@@ -479,6 +500,10 @@ pub struct TrialRecord {
     pub truth: TrialTruth,
     /// The pipeline's measurements and decisions.
     pub pipeline: CycleReport,
+    /// What the truth says happened, stage by stage (absent in records written before it was
+    /// kept).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub forensics: Option<forensics::Forensics>,
 }
 
 /// Wall-clock seconds of one trial by stage.

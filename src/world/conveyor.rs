@@ -82,7 +82,7 @@ impl PhysicsHooks for BeltHooks {
 }
 
 /// One of the conveyor's two stations.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Station {
     /// Where a full pallet is stopped for the robot to pick from (seed 000: the loading station).
     Loading,
@@ -103,7 +103,7 @@ pub struct StationSignals {
 
 /// A station's devices and their state.
 pub(crate) struct StationDevice {
-    stopper: ColliderHandle,
+    pub(crate) stopper: ColliderHandle,
     /// The stopper blade's centre.
     pub(crate) blade: Isometry3<f64>,
     beam_origin: Vector3<f64>,

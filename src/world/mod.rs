@@ -14,6 +14,7 @@
 //! fixed [`DT_S`] and is deterministic: the same scenario, seed and commands give bit-identical
 //! trajectories.
 
+mod contacts;
 mod conveyor;
 mod gantry;
 mod part;
@@ -29,10 +30,12 @@ use rapier3d::prelude::*;
 
 use crate::scenario::{CellKind, Scenario};
 
+pub use contacts::{RimSide, Toucher};
 pub use conveyor::{Station, StationSignals};
 pub use gantry::{Axis, GantryReading, GantryTarget};
+pub use part::POCKET_CLEARANCE_M;
 pub use port::{CameraId, CameraTrigger, CellIo, CellPort, IoSignals, Observation};
-pub use suction::{NOZZLES, SealState};
+pub use suction::{CUP_SAMPLES, CupProbe, NOZZLES, SampleProbe, SealState, disk_samples, nozzle_centres, peak_pressure};
 pub use truth::{FrameTruth, PalletTruth, Truth, VisualPose, VisualTag};
 
 /// The fixed simulation step, s (240 Hz).
@@ -121,11 +124,11 @@ pub enum WorldError {
 }
 
 /// A pallet in the world.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct PalletId(pub usize);
 
 /// A phone frame in the world.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct FrameId(pub usize);
 
 /// The simulated cell. Build it with [`World::new`] (or [`World::for_trial`]), add pallets with
@@ -137,6 +140,8 @@ pub struct World {
     pub(crate) scenario: Scenario,
     pub(crate) belt: conveyor::Belt,
     pub(crate) stations: [conveyor::StationDevice; 2],
+    /// The place fixture's plate.
+    pub(crate) fixture: ColliderHandle,
     pub(crate) pallets: Vec<part::PalletBody>,
     pub(crate) frames: Vec<part::FrameBody>,
     pub(crate) gantry: gantry::Gantry,
@@ -178,7 +183,7 @@ impl World {
 
         let belt = conveyor::Belt::build(&mut phys, spec);
         let stations = conveyor::StationDevice::build_both(&mut phys, spec, belt.body);
-        part::build_fixture(&mut phys, spec, belt.body);
+        let fixture = part::build_fixture(&mut phys, spec, belt.body);
         let gantry = gantry::Gantry::new(&spec.gantry, &mut phys);
         let suction = suction::SuctionHead::new(&spec.suction);
         let arm = if spec.ur5.enabled { Some(ur5::Ur5Arm::mount(&mut phys, &spec.ur5)?) } else { None };
@@ -190,6 +195,7 @@ impl World {
             scenario: scenario.clone(),
             belt,
             stations,
+            fixture,
             pallets: Vec::new(),
             frames: Vec::new(),
             gantry,
@@ -285,6 +291,20 @@ impl World {
     /// Ground truth: every body's pose and state, for `trial` and `metrics` only.
     pub fn truth(&self) -> Truth {
         truth::collect(self)
+    }
+
+    /// The suction head's seal and grip now (truth: the pipeline reads only the vacuum switches).
+    pub fn seal(&self) -> SealState {
+        self.suction.state()
+    }
+
+    /// The suction head's cups over frame `id` as they are now, sample point by sample point,
+    /// with the frame's surface below each down to `reach_m` under the tip plane (truth, for the
+    /// trial's forensics of a seal); `None` for a frame taken away or never given out.
+    pub fn seal_probe(&self, id: FrameId, reach_m: f64) -> Option<[CupProbe; NOZZLES]> {
+        let f = self.frames.get(id.0).filter(|f| !f.gone)?;
+        let head = self.carrier(self.time_s).motion.pose;
+        Some(self.suction.probe(&self.phys.colliders[f.collider], &head, reach_m))
     }
 
     /// Every visual body's current pose with a tag saying what it is, for building a render scene.

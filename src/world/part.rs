@@ -22,7 +22,9 @@ const FIXTURE_THICKNESS_M: f64 = 0.01;
 /// below the slowest belt, so a carried pallet never dozes off, while a stopped one rests.
 const SLEEP_THRESHOLD: Real = 0.005;
 /// Clearance kept between a placed frame and the pocket's walls, m.
-const POCKET_CLEARANCE_M: f64 = 1e-4;
+pub const POCKET_CLEARANCE_M: f64 = 1e-4;
+/// A frame that does not fit its pocket is let go this far above the rim's top, m.
+const RIM_DROP_M: f64 = 2e-4;
 
 /// A pallet body and its geometry.
 pub(crate) struct PalletBody {
@@ -230,7 +232,10 @@ impl FrameMesh {
 
 /// Draw a frame's pose in the pocket (relative to the pocket floor's centre): uniform within the
 /// scenario's play, or within the misplaced tail's for a `misplaced_fraction` of draws; the
-/// offset is then clamped so that the rotated outline stays inside the pocket.
+/// offset is then clamped so that the rotated outline stays inside the pocket. A frame that does
+/// not fit the pocket at its drawn turn along an axis is laid as a real one falls: its lower end
+/// in the pocket against the wall on the side of its drawn offset, the other end over the rim,
+/// let go just above the rim's top so that it comes to rest tilted on it.
 pub(crate) fn draw_placement(rng: &mut ChaCha8Rng, placement: &Placement, pallet: &Pallet, model: &FrameModel) -> Isometry3<f64> {
     let misplaced = rng.random::<f64>() < placement.misplaced_fraction;
     let (off_mm, ang_deg) =
@@ -245,22 +250,23 @@ pub(crate) fn draw_placement(rng: &mut ChaCha8Rng, placement: &Placement, pallet
         hx = hx.max((c * p.x - s * p.y).abs());
         hy = hy.max((s * p.x + c * p.y).abs());
     }
-    let room_x = (pallet.pocket_mm[0] * 1e-3 / 2.0 - hx - POCKET_CLEARANCE_M).max(0.0);
-    let room_y = (pallet.pocket_mm[1] * 1e-3 / 2.0 - hy - POCKET_CLEARANCE_M).max(0.0);
-    Isometry3::from_parts(
-        Translation3::new(dx.clamp(-room_x, room_x), dy.clamp(-room_y, room_y), 0.0),
-        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), th),
-    )
+    let room_x = pallet.pocket_mm[0] * 1e-3 / 2.0 - hx - POCKET_CLEARANCE_M;
+    let room_y = pallet.pocket_mm[1] * 1e-3 / 2.0 - hy - POCKET_CLEARANCE_M;
+    // Within the room the drawn offset, clamped to it; without room, against the wall.
+    let lay = |d: f64, room: f64| if room >= 0.0 { d.clamp(-room, room) } else { -room * if d < 0.0 { -1.0 } else { 1.0 } };
+    let lift = if room_x < 0.0 || room_y < 0.0 { pallet.pocket_depth_mm * 1e-3 + RIM_DROP_M } else { 0.0 };
+    Isometry3::from_parts(Translation3::new(lay(dx, room_x), lay(dy, room_y), lift), UnitQuaternion::from_axis_angle(&Vector3::z_axis(), th))
 }
 
-/// The place fixture at P3: a fixed plate whose top is at `layout.fixture_height_mm`.
-pub(crate) fn build_fixture(phys: &mut PhysicsWorld, spec: &ScenarioFile, body: RigidBodyHandle) {
+/// The place fixture at P3: a fixed plate whose top is at `layout.fixture_height_mm`; returns its
+/// collider.
+pub(crate) fn build_fixture(phys: &mut PhysicsWorld, spec: &ScenarioFile, body: RigidBodyHandle) -> ColliderHandle {
     let [pl, pw] = spec.pallet.pocket_mm.map(|v| v * 1e-3);
     let pose = fixture_pose(spec) * Translation3::new(0.0, 0.0, -FIXTURE_THICKNESS_M / 2.0);
     let co = ColliderBuilder::cuboid((pl / 2.0) as Real, (pw / 2.0) as Real, (FIXTURE_THICKNESS_M / 2.0) as Real)
         .position(to_pose(&pose))
         .friction(FRAME_FRICTION);
-    phys.insert_collider(co, Some(body));
+    phys.insert_collider(co, Some(body))
 }
 
 /// The fixture's frame: the centre of its top face, turned by `layout.place_yaw_deg` about z.

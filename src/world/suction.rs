@@ -24,7 +24,7 @@ use crate::scenario;
 /// The number of nozzles.
 pub const NOZZLES: usize = 4;
 /// Sample points per cup disk.
-const SAMPLES: usize = 128;
+pub const CUP_SAMPLES: usize = 128;
 /// How far a cup's bellows let it be pressed up (the seal still forms), m.
 const CUP_STROKE_M: f64 = 0.003;
 /// The largest gap below a cup's lip that still seals, m.
@@ -78,21 +78,12 @@ pub(crate) struct SuctionHead {
 
 impl SuctionHead {
     pub(crate) fn new(s: &scenario::Suction) -> SuctionHead {
-        let (h, l) = (s.pitch_mm * 1e-3 / 2.0, s.tcp_offset_mm * 1e-3);
-        let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
-        let samples = (0..SAMPLES)
-            .map(|j| {
-                let r = ((j as f64 + 0.5) / SAMPLES as f64).sqrt();
-                let a = j as f64 * golden;
-                Vector2::new(r * a.cos(), r * a.sin())
-            })
-            .collect();
         SuctionHead {
-            nozzles: [Vector2::new(l + h, h), Vector2::new(l - h, h), Vector2::new(l - h, -h), Vector2::new(l + h, -h)],
+            nozzles: nozzle_centres(s),
             radius_m: s.nozzle_radius_mm * 1e-3,
             dp_pa: s.vacuum_kpa * 1e3,
             safety: s.safety_factor,
-            samples,
+            samples: disk_samples(CUP_SAMPLES),
             vacuum_on: false,
             fractions: [0.0; NOZZLES],
             sealed: Vec::new(),
@@ -195,28 +186,40 @@ impl SuctionHead {
 
     /// Sealed fractions and sealed sample points (head frame) of the cups over one collider.
     fn seal_on(&self, co: &Collider, head: &Isometry3<f64>) -> ([f64; NOZZLES], Vec<Vector2<f64>>) {
-        let down = head.rotation * -Vector3::z();
-        let dir = Vector::new(down.x as Real, down.y as Real, down.z as Real);
         let mut fractions = [0.0; NOZZLES];
         let mut pts = Vec::new();
         for (k, n) in self.nozzles.iter().enumerate() {
             let mut hits = 0;
             for s in &self.samples {
                 let p = n + s * self.radius_m;
-                let o = head * Point3::new(p.x, p.y, CUP_STROKE_M);
-                let ray = Ray::new(Vector::new(o.x as Real, o.y as Real, o.z as Real), dir);
-                let sealed = co
-                    .shape()
-                    .cast_ray_and_get_normal(co.position(), &ray, (CUP_STROKE_M + SEAL_GAP_M) as Real, false)
-                    .is_some_and(|hit| hit.normal.dot(dir) < -0.9);
-                if sealed {
+                if cast_down(co, head, p, CUP_STROKE_M + SEAL_GAP_M).is_some_and(|(_, facing_up)| facing_up) {
                     hits += 1;
                     pts.push(p);
                 }
             }
-            fractions[k] = hits as f64 / SAMPLES as f64;
+            fractions[k] = hits as f64 / CUP_SAMPLES as f64;
         }
         (fractions, pts)
+    }
+
+    /// Every cup's sample points over one collider with what lies below each, down to `reach_m`
+    /// below the tip plane (the seal test of [`SuctionHead::update_seal`], kept point by point).
+    pub(crate) fn probe(&self, co: &Collider, head: &Isometry3<f64>, reach_m: f64) -> [CupProbe; NOZZLES] {
+        self.nozzles.map(|n| CupProbe {
+            centre_m: [n.x, n.y],
+            radius_m: self.radius_m,
+            samples: self
+                .samples
+                .iter()
+                .map(|s| {
+                    let p = n + s * self.radius_m;
+                    let hit = cast_down(co, head, p, CUP_STROKE_M + reach_m.max(SEAL_GAP_M));
+                    let depth_m = hit.map(|(toi, _)| toi - CUP_STROKE_M);
+                    let sealed = hit.is_some_and(|(toi, up)| up && toi <= CUP_STROKE_M + SEAL_GAP_M);
+                    SampleProbe { at_m: [p.x, p.y], depth_m, sealed }
+                })
+                .collect(),
+        })
     }
 
     /// Whether the sealed area holds the frame under the head's motion.
@@ -228,16 +231,70 @@ impl SuctionHead {
         let load_world = (a_com + Vector3::new(0.0, 0.0, GRAVITY_M_S2)) * frame.mass_kg;
         let load = motion.pose.rotation.inverse() * load_world;
         let com = motion.pose.inverse_transform_point(&com_world).coords;
-        let da = std::f64::consts::PI * self.radius_m * self.radius_m / SAMPLES as f64;
+        let da = std::f64::consts::PI * self.radius_m * self.radius_m / CUP_SAMPLES as f64;
         peak_pressure(&self.sealed, da, com, load) * self.safety <= self.dp_pa
     }
+}
+
+/// The nozzle centres of a suction head in its frame (TCP at the origin, tip plane z = 0), m:
+/// counter-clockwise from (+x, +y), the square's centre `tcp_offset_mm` along +x.
+pub fn nozzle_centres(s: &scenario::Suction) -> [Vector2<f64>; NOZZLES] {
+    let (h, l) = (s.pitch_mm * 1e-3 / 2.0, s.tcp_offset_mm * 1e-3);
+    [Vector2::new(l + h, h), Vector2::new(l - h, h), Vector2::new(l - h, -h), Vector2::new(l + h, -h)]
+}
+
+/// `n` points of the unit disk, each standing for an equal share of its area (a sunflower
+/// spiral): where a cup's seal is sampled.
+pub fn disk_samples(n: usize) -> Vec<Vector2<f64>> {
+    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+    (0..n)
+        .map(|j| {
+            let r = ((j as f64 + 0.5) / n as f64).sqrt();
+            let a = j as f64 * golden;
+            Vector2::new(r * a.cos(), r * a.sin())
+        })
+        .collect()
+}
+
+/// The first surface of `co` below the head-frame point `p` (tip plane), cast straight down
+/// along the head's −z from the top of the cup's stroke, at most `max_m` along: its distance from
+/// the ray's start, and whether it faces up (a surface a cup can seal on).
+fn cast_down(co: &Collider, head: &Isometry3<f64>, p: Vector2<f64>, max_m: f64) -> Option<(f64, bool)> {
+    let down = head.rotation * -Vector3::z();
+    let dir = Vector::new(down.x as Real, down.y as Real, down.z as Real);
+    let o = head * Point3::new(p.x, p.y, CUP_STROKE_M);
+    let ray = Ray::new(Vector::new(o.x as Real, o.y as Real, o.z as Real), dir);
+    co.shape().cast_ray_and_get_normal(co.position(), &ray, max_m as Real, false).map(|hit| (f64::from(hit.time_of_impact), hit.normal.dot(dir) < -0.9))
+}
+
+/// One cup's sample points over a frame, as [`crate::world::World::seal_probe`] found them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CupProbe {
+    /// The cup's centre in the head frame (tip plane, TCP at the origin), m.
+    pub centre_m: [f64; 2],
+    /// The cup's radius, m.
+    pub radius_m: f64,
+    /// Its equal-area sample points.
+    pub samples: Vec<SampleProbe>,
+}
+
+/// One sample point of a cup's disk.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SampleProbe {
+    /// The point in the head frame, m.
+    pub at_m: [f64; 2],
+    /// How far below the tip plane the frame's surface lies under it, m (negative: above it, the
+    /// cup's bellows pressed up); `None` when no surface lies within the probe's reach.
+    pub depth_m: Option<f64>,
+    /// Whether it seals (a surface facing up within the stroke and the seal gap).
+    pub sealed: bool,
 }
 
 /// The peak suction pressure the sealed points (head frame, tip plane, each of area `da`) must
 /// supply to carry `load` (the force the cups exert on the part, head frame) acting on a part
 /// whose centre of mass is at `com` (head frame, below the tip plane): a uniform pressure for the
 /// load's magnitude plus the linear field that balances its moment. Infinite with no seal.
-pub(crate) fn peak_pressure(sealed: &[Vector2<f64>], da: f64, com: Vector3<f64>, load: Vector3<f64>) -> f64 {
+pub fn peak_pressure(sealed: &[Vector2<f64>], da: f64, com: Vector3<f64>, load: Vector3<f64>) -> f64 {
     if sealed.is_empty() {
         return f64::INFINITY;
     }
@@ -260,14 +317,7 @@ mod tests {
     use super::*;
 
     fn disk(center: Vector2<f64>, r: f64, n: usize) -> Vec<Vector2<f64>> {
-        let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
-        (0..n)
-            .map(|j| {
-                let rr = r * ((j as f64 + 0.5) / n as f64).sqrt();
-                let a = j as f64 * golden;
-                center + Vector2::new(rr * a.cos(), rr * a.sin())
-            })
-            .collect()
+        disk_samples(n).into_iter().map(|s| center + s * r).collect()
     }
 
     #[test]
