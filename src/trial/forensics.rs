@@ -27,7 +27,7 @@ use nalgebra::{Isometry2, Isometry3, Point2, Point3, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
 use super::OutcomeClass;
-use crate::control::CycleReport;
+use crate::control::{CycleFault, CycleReport};
 use crate::control::guidance::wrap_deg;
 use crate::geom::P2;
 use crate::scenario::{FrameModel, ScenarioFile};
@@ -243,11 +243,11 @@ pub struct CupForensics {
     pub leaks: Vec<Leak>,
 }
 
-/// The cups over the frame at the pick: when the seal formed, or when a pick that never sealed
-/// was given up.
+/// The cups over the frame at the pick: when the head first gripped it (the seal held it, its
+/// switches closed or not), or when a pick that never gripped was given up.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PickCups {
-    /// Whether the seal formed.
+    /// Whether the head gripped the frame (the sealed area held it).
     pub sealed: bool,
     /// The cup's radius, mm.
     pub radius_mm: f64,
@@ -437,7 +437,8 @@ impl Recorder {
         if let Some((s, _)) = &self.seal {
             cumulative.push((Stage::Pick, at_fixture(h3 * planar(&s.head).inverse() * planar(&s.frame))));
         }
-        let released = self.before_release.as_ref().map(|s| s.frame);
+        // A cycle that faulted let go where it was, not at the place.
+        let released = self.before_release.as_ref().map(|s| s.frame).filter(|_| ctx.report.fault.is_none());
         for (stage, pose) in [(Stage::Carry, released.as_ref()), (Stage::Release, self.at_lift.as_ref()), (Stage::Settle, end)] {
             match pose {
                 Some(p) if self.seal.is_some() && released.is_some() => cumulative.push((stage, at_fixture(planar(p)))),
@@ -578,7 +579,7 @@ fn explain(f: &Forensics, rec: &Recorder, ctx: &Context) -> Option<Finding> {
                 };
             }
             match &f.pick {
-                Some(p) if !p.sealed => explain_no_seal(f, p),
+                Some(p) if matches!(ctx.report.fault, Some(CycleFault::NoSeal { .. })) => explain_no_seal(f, p),
                 _ if g.is_some() && f.chain.before_release.is_some() => {
                     let s = f.chain.settled;
                     let at = s.map_or("is gone".to_string(), |s| format!("lies at ({:+.2}, {:+.2}) mm, {:+.2}° from the fixture, tilted {:.1}°", s.x_mm, s.y_mm, s.yaw_deg, s.tilt_deg));
@@ -591,6 +592,13 @@ fn explain(f: &Forensics, rec: &Recorder, ctx: &Context) -> Option<Finding> {
         }
         OutcomeClass::PlacedOutOfTolerance => explain_misplacement(f, ctx),
     }
+}
+
+/// Whether the frame lay tilted at the exposure, on a pocket's rim or by more than a
+/// frame settles by on a flat floor.
+fn rests_tilted(f: &Forensics) -> bool {
+    let on_rim = bodies_in(f, Stage::Arrival).iter().any(|b| b.contains("rim"));
+    f.chain.at_exposure.is_some_and(|e| e.tilt_deg > if on_rim { TILT_DEG } else { 4.0 * TILT_DEG })
 }
 
 /// The frame's resting state at the exposure, when it did not lie flat, as a clause.
@@ -630,7 +638,7 @@ fn explain_no_seal(f: &Forensics, p: &PickCups) -> Option<Finding> {
     let Some(leak) = worst.leaks.first() else {
         return Some(Finding { stage: Stage::Pick, cause: Cause::Unexplained, summary: "no cup leaked at the pick, yet a switch stayed open".into() });
     };
-    let tilted = f.chain.at_exposure.is_some_and(|e| e.tilt_deg > TILT_DEG);
+    let tilted = rests_tilted(f);
     let off = p.off_plan_mm;
     let (stage, cause) = match leak.place {
         LeakPlace::Gap { .. } if tilted => (Stage::Arrival, Cause::FrameTilted),
@@ -649,17 +657,22 @@ fn explain_no_seal(f: &Forensics, p: &PickCups) -> Option<Finding> {
     };
     let details: Vec<String> = worst.leaks.iter().map(|l| format!("{:.0} % {}", 100.0 * l.fraction, leak_words(&l.place))).collect();
     let summary = format!(
-        "cup {} sealed {:.0} % of its disk ({}); its disk lay {:.2} mm from the nearest hole or edge; the cups sat {:.2} mm off the plan on the frame (vision {:.2} mm, pick {:.2} mm), where the plan's cups clear every hole and edge by {:.2} mm",
+        "cup {} sealed {:.0} % of its disk ({}); its disk {}; the cups sat {:.2} mm off the plan on the frame (vision {:.2} mm, pick {:.2} mm), where the plan's cups {}",
         k + 1,
         100.0 * worst.sealed_fraction,
         details.join(", "),
-        worst.clearance_mm,
+        clear_words(worst.clearance_mm),
         off.total_mm,
         off.vision_mm,
         off.pick_mm,
-        off.planned_clearance_mm
+        clear_words(off.planned_clearance_mm)
     );
     Some(Finding { stage, cause, summary: summary + &resting(f) })
+}
+
+/// A clearance in words: how far clear of every hole and edge, or how far into one.
+fn clear_words(clearance_mm: f64) -> String {
+    if clearance_mm >= 0.0 { format!("lay {clearance_mm:.2} mm clear of every hole and edge") } else { format!("reached {:.2} mm into a hole or past the edge", -clearance_mm) }
 }
 
 fn explain_rotation(f: &Forensics, ctx: &Context) -> Option<Finding> {
@@ -691,10 +704,10 @@ fn explain_misplacement(f: &Forensics, ctx: &Context) -> Option<Finding> {
     let weight = |s: &StageShare| (s.x_mm.abs() / a.place_tolerance_mm).max(s.y_mm.abs() / a.place_tolerance_mm).max(s.yaw_deg.abs() / a.place_tolerance_deg);
     let worst = f.stages.iter().max_by(|a, b| weight(a).total_cmp(&weight(b)))?;
     let touched = bodies_in(f, worst.stage);
-    let tilted = f.chain.at_exposure.is_some_and(|e| e.tilt_deg > TILT_DEG);
     let cause = match worst.stage {
+        // The frame that came to rest on the rim carries its tilt through every stage after.
+        _ if rests_tilted(f) => Cause::FrameTilted,
         Stage::Vision => Cause::VisionError,
-        Stage::Pick if tilted => Cause::FrameTilted,
         Stage::Pick => Cause::ShiftAtPick,
         Stage::Carry if touched.is_empty() => Cause::SlipInGrip,
         Stage::Carry => Cause::CollisionWhileCarried,
