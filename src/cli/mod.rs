@@ -12,6 +12,7 @@ mod render;
 mod report;
 mod run;
 mod sweep;
+mod validate;
 
 use clap::{Parser, Subcommand};
 
@@ -48,6 +49,9 @@ pub enum Command {
     Merge(merge::MergeArgs),
     /// Write a sweep directory's self-contained HTML report.
     Report(report::ReportArgs),
+    /// The changeover verdict for a new frame model: fit, changeover, N closed-loop trials and
+    /// an HTML verdict (exit 0 go, 1 no-go, 2 bad input).
+    Validate(validate::ValidateArgs),
 }
 
 /// Run the command line; returns the process exit code.
@@ -63,6 +67,7 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
         Some(Command::Sweep(args)) => sweep::run(&args),
         Some(Command::Merge(args)) => merge::run(&args),
         Some(Command::Report(args)) => report::run(&args),
+        Some(Command::Validate(args)) => validate::run(&args),
     }
 }
 

@@ -83,17 +83,19 @@ pub fn finish(dir: &Path, junit: Option<&Path>) -> anyhow::Result<i32> {
 }
 
 /// Progress on stderr: a redrawn bar with ETA on a terminal, else a plain line every few seconds.
-struct ProgressDisplay {
+pub(super) struct ProgressDisplay {
     terminal: bool,
     last: Option<Instant>,
 }
 
 impl ProgressDisplay {
-    fn new() -> ProgressDisplay {
+    /// A display that has shown nothing yet.
+    pub(super) fn new() -> ProgressDisplay {
         ProgressDisplay { terminal: std::io::stderr().is_terminal(), last: None }
     }
 
-    fn show(&mut self, p: &Progress) {
+    /// Show where the run stands (at most every 100 ms on a terminal, 5 s otherwise).
+    pub(super) fn show(&mut self, p: &Progress) {
         let every = if self.terminal { Duration::from_millis(100) } else { Duration::from_secs(5) };
         if p.done < p.total && self.last.is_some_and(|t| t.elapsed() < every) {
             return;
@@ -111,7 +113,8 @@ impl ProgressDisplay {
         }
     }
 
-    fn finish(&self) {
+    /// End the bar's line.
+    pub(super) fn finish(&self) {
         if self.terminal && self.last.is_some() {
             eprintln!();
         }

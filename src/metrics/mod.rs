@@ -204,9 +204,42 @@ pub fn summarise(scenario: &str, records: &[TrialRecord], walls: &[StageTimes], 
     }
 }
 
+/// The Wilson score interval of a success rate: `successes` of `n` trials at the normal quantile
+/// `z` (1.96 for 95 %). Unlike the normal approximation it stays inside [0, 1] and is not empty
+/// at 0 or `n` successes; `(0, 1)` for no trials.
+pub fn wilson_interval(successes: u64, n: u64, z: f64) -> (f64, f64) {
+    if n == 0 {
+        return (0.0, 1.0);
+    }
+    let (k, n) = (successes.min(n) as f64, n as f64);
+    let p = k / n;
+    let z2 = z * z;
+    let centre = (p + z2 / (2.0 * n)) / (1.0 + z2 / n);
+    let half = z / (1.0 + z2 / n) * (p * (1.0 - p) / n + z2 / (4.0 * n * n)).sqrt();
+    // At the ends the interval reaches 0 or 1 exactly; keep rounding from leaving it.
+    let lo = if successes == 0 { 0.0 } else { (centre - half).max(0.0) };
+    let hi = if successes as f64 >= n { 1.0 } else { (centre + half).min(1.0) };
+    (lo, hi)
+}
+
+/// The normal quantile of a two-sided 95 % interval.
+pub const Z_95: f64 = 1.959_963_984_540_054;
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn wilson_intervals_of_known_counts() {
+        // 200 of 200: the lower bound is n / (n + z²) = 0.98116.
+        let (lo, hi) = wilson_interval(200, 200, Z_95);
+        assert!((lo - 200.0 / (200.0 + Z_95 * Z_95)).abs() < 1e-12 && hi == 1.0, "{lo} {hi}");
+        // 81 of 263: [0.2553, 0.3662] (the closed form evaluated independently, in Python).
+        let (lo, hi) = wilson_interval(81, 263, Z_95);
+        assert!((lo - 0.2553).abs() < 5e-4 && (hi - 0.3662).abs() < 5e-4, "{lo} {hi}");
+        assert_eq!(wilson_interval(0, 0, Z_95), (0.0, 1.0));
+        assert_eq!(wilson_interval(0, 10, Z_95).0, 0.0);
+    }
 
     #[test]
     fn stats_of_a_known_sample() {

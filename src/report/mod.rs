@@ -3,6 +3,7 @@
 //! the failures by class with their renders, and the scenarios' text.
 
 mod svg;
+pub mod verdict;
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
