@@ -104,7 +104,23 @@ fn frame_model_negative_size() {
     let dir = tempfile::tempdir().unwrap();
     let text = FRAME.replace("width_mm = 70.0", "width_mm = -70.0");
     write(dir.path(), "frame.toml", &text);
-    assert_rejected(&check(dir.path(), "frame.toml"), "frame.toml", line_of(&text, "-70.0"), &["outline.width_mm", "positive"]);
+    assert_rejected(&check(dir.path(), "frame.toml"), "frame.toml", line_of(&text, "-70.0"), &["outline.width_mm", "from 10 to 400"]);
+}
+
+#[test]
+fn frame_model_size_beyond_any_phone_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = FRAME.replace("length_mm = 145.0", "length_mm = 1e300");
+    write(dir.path(), "frame.toml", &text);
+    assert_rejected(&check(dir.path(), "frame.toml"), "frame.toml", line_of(&text, "1e300"), &["outline.length_mm", "from 10 to 400"]);
+}
+
+#[test]
+fn frame_model_hole_below_what_can_be_machined() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = FRAME.replace("radius_mm = 2.0", "radius_mm = 1e-9");
+    write(dir.path(), "frame.toml", &text);
+    assert_rejected(&check(dir.path(), "frame.toml"), "frame.toml", line_of(&text, "1e-9"), &["holes[0].radius_mm", "machined", "at least 0.1 mm across"]);
 }
 
 #[test]

@@ -200,3 +200,18 @@ fn a_drawing_in_inches_is_scaled_to_millimetres() {
     let bad = text.replace("$INSUNITS\n 70\n1\n", "$INSUNITS\n 70\n13\n");
     assert!(error(&bad).1.contains("unit code 13"), "{}", error(&bad).1);
 }
+
+#[test]
+fn a_drawing_beyond_any_phone_frame_or_with_an_unmachinable_hole_names_the_entity_and_the_range() {
+    // Drawn in metres by mistake: a 140 m frame.
+    let metres = Dxf::default().g(0, "SECTION").g(2, "HEADER").g(9, "$INSUNITS").g(70, 6).g(0, "ENDSEC").g(0, "SECTION").g(2, "ENTITIES").0
+        + &rounded_rect(Dxf::default(), [0.0, 0.0], 140.0, 70.0, 5.0).0
+        + &Dxf::default().g(0, "ENDSEC").g(0, "EOF").0;
+    let (line, message) = error(&metres);
+    assert_eq!(line, Some(line_of(&metres, "LWPOLYLINE")), "{message}");
+    assert!(message.contains("entities[0] (the outline)") && message.contains("beyond any phone frame") && message.contains("from 10 to 400 mm"), "{message}");
+    let tiny = Dxf::entities(rounded_rect(Dxf::default(), [0.0, 0.0], 140.0, 70.0, 5.0).circle([10.0, 0.0], 1e-9));
+    let (line, message) = error(&tiny);
+    assert_eq!(line, Some(line_of(&tiny, "CIRCLE")), "{message}");
+    assert!(message.contains("entities[1] (a hole)") && message.contains("machined") && message.contains("at least 0.1 mm across"), "{message}");
+}

@@ -12,7 +12,7 @@ use std::f64::consts::TAU;
 use std::path::Path;
 
 use super::error::{InputError, Location, SourceText, read_text};
-use super::frame_model::{DEFAULT_DENSITY_KG_M3, DEFAULT_MIN_WEB_MM, FrameModel, MAX_HOLES, MAX_POLYGON_VERTICES, check_webs};
+use super::frame_model::{DEFAULT_DENSITY_KG_M3, DEFAULT_MIN_WEB_MM, FrameModel, MAX_HOLES, MAX_POLYGON_VERTICES, check_webs, hole_problem, outline_extent_mm, outline_problem, DENSITY_RANGE_KG_M3, MIN_WEB_RANGE_MM, THICKNESS_RANGE_MM};
 use crate::geom::{P2, Polygon, Shape, arc_segments};
 
 /// Plate thickness assumed for a drawing when none is given, mm.
@@ -50,13 +50,11 @@ pub fn load(path: &Path, options: &DxfOptions) -> Result<FrameModel, InputError>
 /// Parse DXF text as a frame model; `path` names it in errors and gives the model its name.
 pub fn parse(path: &Path, text: &str, options: &DxfOptions) -> Result<FrameModel, InputError> {
     let reader = Reader { path, groups: groups(path, text)? };
-    for (field, v) in [("thickness_mm", options.thickness_mm), ("density_kg_m3", options.density_kg_m3)] {
-        if !(v.is_finite() && v > 0.0) {
-            return Err(reader.invalid(None, field, format!("{v} is not positive"), "a finite number > 0"));
+    let ranges = [("thickness_mm", options.thickness_mm, THICKNESS_RANGE_MM), ("density_kg_m3", options.density_kg_m3, DENSITY_RANGE_KG_M3), ("min_web_mm", options.min_web_mm, MIN_WEB_RANGE_MM)];
+    for (field, v, [lo, hi]) in ranges {
+        if !(v.is_finite() && (lo..=hi).contains(&v)) {
+            return Err(reader.invalid(None, field, format!("{v} is not plausible"), format!("a number from {lo} to {hi}")));
         }
-    }
-    if !(options.min_web_mm.is_finite() && options.min_web_mm >= 0.0) {
-        return Err(reader.invalid(None, "min_web_mm", format!("{} is negative", options.min_web_mm), "a finite number >= 0"));
     }
     let (scale_mm, entities) = reader.sections()?;
     let mut loops = Vec::new();
@@ -445,6 +443,14 @@ fn build(reader: &Reader, text: &str, mut loops: Vec<Loop>, options: &DxfOptions
     };
     let holes: Vec<Shape> = loops.iter().map(|l| place(&l.shape)).collect();
     let outline_shape = place(&outline.shape);
+    if let Some((problem, expected)) = outline_problem(outline_extent_mm(&outline_shape)) {
+        return Err(reader.invalid(Some(outline.line), format!("entities[{}] (the outline)", outline.index), problem, expected));
+    }
+    for (l, hole) in loops.iter().zip(&holes) {
+        if let Some((problem, expected)) = hole_problem(hole) {
+            return Err(reader.invalid(Some(l.line), format!("entities[{}] (a hole)", l.index), problem, expected));
+        }
+    }
     let min_web = options.min_web_mm * 1e-3;
     check_webs(&SourceText { path: reader.path, text }, &outline_shape, &holes, min_web).map_err(|e| match e {
         // The check names holes by index; point at the hole's entity instead.

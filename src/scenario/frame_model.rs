@@ -20,6 +20,18 @@ pub const MAX_HOLES: usize = 500;
 pub const MAX_POLYGON_VERTICES: usize = 5000;
 /// Tessellation tolerance (chord error) used to check webs, metres.
 const CHECK_SAGITTA_M: f64 = 1e-6;
+/// A frame's length and width (its outline's extents) lie in this range, mm: no phone's
+/// mid-frame (nor a tablet's) lies outside it.
+pub const OUTLINE_RANGE_MM: [f64; 2] = [10.0, 400.0];
+/// A frame's thickness lies in this range, mm.
+pub const THICKNESS_RANGE_MM: [f64; 2] = [0.1, 20.0];
+/// A frame's density lies in this range, kg/m³ (plastics to tungsten).
+pub const DENSITY_RANGE_KG_M3: [f64; 2] = [100.0, 25_000.0];
+/// The least web a model may ask for lies in this range, mm.
+pub const MIN_WEB_RANGE_MM: [f64; 2] = [0.0, 10.0];
+/// The narrowest hole a machine shop makes, mm: a 0.1 mm drill (a circle's diameter, a slot's
+/// width, a rectangle's or polygon's least width).
+pub const MIN_HOLE_MM: f64 = 0.1;
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -124,6 +136,51 @@ fn positive(src: &SourceText, field: &str, value: f64) -> Result<(), InputError>
     }
 }
 
+fn in_range(src: &SourceText, field: &str, value: f64, [lo, hi]: [f64; 2], what: &str) -> Result<(), InputError> {
+    if value.is_finite() && (lo..=hi).contains(&value) {
+        Ok(())
+    } else {
+        Err(src.invalid(field, format!("{value} is not a plausible {what}"), format!("a number from {lo} to {hi}")))
+    }
+}
+
+/// The outline's length and width (its bounding box, the longer side first), mm.
+pub(super) fn outline_extent_mm(outline: &Shape) -> [f64; 2] {
+    let (lo, hi) = outline.bounding_box();
+    let (a, b) = ((hi.x - lo.x) * 1e3, (hi.y - lo.y) * 1e3);
+    [a.max(b), a.min(b)]
+}
+
+/// What is wrong with an outline of `extent_mm` (length, width), and what is expected.
+pub(super) fn outline_problem(extent_mm: [f64; 2]) -> Option<(String, String)> {
+    let [lo, hi] = OUTLINE_RANGE_MM;
+    let bad = extent_mm.iter().any(|v| !v.is_finite() || *v < lo || *v > hi);
+    bad.then(|| (format!("the outline is {} × {} mm, beyond any phone frame", extent_mm[0], extent_mm[1]), format!("a length and width from {lo} to {hi} mm")))
+}
+
+/// The least width of a hole, mm: a circle's diameter, a slot's width, a rectangle's shorter
+/// side, a polygon's least extent across (over directions 1° apart).
+pub(super) fn least_width_mm(hole: &Shape) -> f64 {
+    1e3 * match hole {
+        Shape::Circle { radius, .. } => 2.0 * radius,
+        Shape::Slot { width, .. } => *width,
+        Shape::Rect { size, .. } => size[0].min(size[1]),
+        Shape::Polygon(p) => (0..180)
+            .map(|k| {
+                let (s, c) = (k as f64).to_radians().sin_cos();
+                let (lo, hi) = p.points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), q| (lo.min(c * q.x + s * q.y), hi.max(c * q.x + s * q.y)));
+                hi - lo
+            })
+            .fold(f64::INFINITY, f64::min),
+    }
+}
+
+/// What is wrong with a hole too narrow to machine, and what is expected.
+pub(super) fn hole_problem(hole: &Shape) -> Option<(String, String)> {
+    let w = least_width_mm(hole);
+    (!(w >= MIN_HOLE_MM)).then(|| (format!("the hole is {w} mm across at its narrowest, below what can be machined"), format!("a hole at least {MIN_HOLE_MM} mm across (a radius of at least {} mm)", MIN_HOLE_MM / 2.0)))
+}
+
 fn non_negative(src: &SourceText, field: &str, value: f64) -> Result<(), InputError> {
     if value.is_finite() && value >= 0.0 {
         Ok(())
@@ -171,16 +228,16 @@ fn build(src: &SourceText, raw: RawFrameModel) -> Result<FrameModel, InputError>
     if raw.name.trim().is_empty() {
         return Err(src.invalid("name", "the name is empty", "a non-empty model name"));
     }
-    positive(src, "thickness_mm", raw.thickness_mm)?;
+    in_range(src, "thickness_mm", raw.thickness_mm, THICKNESS_RANGE_MM, "frame thickness")?;
     let density = raw.density_kg_m3.unwrap_or(DEFAULT_DENSITY_KG_M3);
-    positive(src, "density_kg_m3", density)?;
+    in_range(src, "density_kg_m3", density, DENSITY_RANGE_KG_M3, "density")?;
     let min_web_mm = raw.min_web_mm.unwrap_or(DEFAULT_MIN_WEB_MM);
-    non_negative(src, "min_web_mm", min_web_mm)?;
+    in_range(src, "min_web_mm", min_web_mm, MIN_WEB_RANGE_MM, "minimum web")?;
 
     let outline = match &raw.outline {
         RawOutline::RoundedRect { length_mm, width_mm, corner_radius_mm } => {
-            positive(src, "outline.length_mm", *length_mm)?;
-            positive(src, "outline.width_mm", *width_mm)?;
+            in_range(src, "outline.length_mm", *length_mm, OUTLINE_RANGE_MM, "frame length, mm")?;
+            in_range(src, "outline.width_mm", *width_mm, OUTLINE_RANGE_MM, "frame width, mm")?;
             let r = corner_radius_mm.unwrap_or(0.0);
             non_negative(src, "outline.corner_radius_mm", r)?;
             if 2.0 * r > length_mm.min(*width_mm) {
@@ -192,7 +249,15 @@ fn build(src: &SourceText, raw: RawFrameModel) -> Result<FrameModel, InputError>
             }
             Shape::Rect { center: P2::origin(), size: [mm(*length_mm), mm(*width_mm)], angle: 0.0, corner_radius: mm(r) }
         }
-        RawOutline::Polygon { points_mm } => polygon(src, "outline.points_mm", points_mm)?,
+        RawOutline::Polygon { points_mm } => {
+            finite_points(src, "outline.points_mm", points_mm)?;
+            // Sizes first: a polygon of astronomic coordinates is refused before it is examined.
+            let extent = [0, 1].map(|k| points_mm.iter().map(|p| p[k]).fold(f64::NEG_INFINITY, f64::max) - points_mm.iter().map(|p| p[k]).fold(f64::INFINITY, f64::min));
+            if let Some((problem, expected)) = outline_problem([extent[0].max(extent[1]), extent[0].min(extent[1])]) {
+                return Err(src.invalid("outline.points_mm", problem, expected));
+            }
+            polygon(src, "outline.points_mm", points_mm)?
+        }
     };
 
     if raw.holes.len() > MAX_HOLES {
@@ -233,6 +298,15 @@ fn build(src: &SourceText, raw: RawFrameModel) -> Result<FrameModel, InputError>
             }
             RawHole::Polygon { points_mm } => polygon(src, &f("points_mm"), points_mm)?,
         };
+        if let Some((problem, expected)) = hole_problem(&shape) {
+            let field = match hole {
+                RawHole::Circle { .. } => "radius_mm",
+                RawHole::Slot { .. } => "width_mm",
+                RawHole::Rect { .. } => "size_mm",
+                RawHole::Polygon { .. } => "points_mm",
+            };
+            return Err(src.invalid(f(field), problem, expected));
+        }
         holes.push(shape);
     }
     check_webs(src, &outline, &holes, mm(min_web_mm))?;
@@ -345,6 +419,29 @@ points_mm = [[60.0, 20.0], [66.0, 20.0], [63.0, 26.0]]
         let e = parse(&text).unwrap_err().to_string();
         assert!(e.contains("holes[2]") && e.contains("holes[1]"), "{e}");
         assert!(e.starts_with("frame.toml:"), "{e}");
+    }
+
+    #[test]
+    fn sizes_beyond_any_phone_frame_and_unmachinable_holes_name_the_field_and_the_range() {
+        let cases = [
+            (GOOD.replace("length_mm = 145.3", "length_mm = 1e300"), "outline.length_mm", "from 10 to 400"),
+            (GOOD.replace("width_mm = 70.8", "width_mm = 0.5"), "outline.width_mm", "from 10 to 400"),
+            (GOOD.replace("radius_mm = 2.4", "radius_mm = 1e-9"), "holes[0].radius_mm", "at least 0.1 mm across"),
+            (GOOD.replace("width_mm = 4.0", "width_mm = 0.05"), "holes[1].width_mm", "at least 0.1 mm across"),
+            (GOOD.replace("thickness_mm = 1.5", "thickness_mm = 1e300"), "thickness_mm", "from 0.1 to 20"),
+            (GOOD.replace("name = \"frame-a\"", "name = \"frame-a\"\ndensity_kg_m3 = 1e9"), "density_kg_m3", "from 100 to 25000"),
+            (GOOD.replace("points_mm = [[60.0, 20.0], [66.0, 20.0], [63.0, 26.0]]", "points_mm = [[60.0, 20.0], [66.0, 20.0], [63.0, 20.00001]]"), "holes[3].points_mm", "at least 0.1 mm across"),
+        ];
+        for (text, field, expected) in cases {
+            let e = parse(&text).unwrap_err();
+            let message = e.to_string();
+            let InputError::Invalid { field: f, .. } = &e else { panic!("{message}") };
+            assert_eq!(f, field, "{message}");
+            assert!(message.contains(expected), "{message}");
+        }
+        let polygon = "name = \"p\"\nthickness_mm = 1.5\n[outline]\nkind = \"polygon\"\npoints_mm = [[0.0, 0.0], [1e300, 0.0], [0.0, 50.0]]\n";
+        let e = parse(polygon).unwrap_err().to_string();
+        assert!(e.contains("outline.points_mm") && e.contains("beyond any phone frame"), "{e}");
     }
 
     #[test]
