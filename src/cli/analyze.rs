@@ -11,8 +11,10 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use celltwin::control::changeover::{TEMPLATE_EXTENT_PX, check_turn_distinct, drawing_holes_mm, grasp_input, outline_model};
-use celltwin::grasp::{GraspPlan, NozzleSquare, SearchMode, SearchParams, plan_grasp};
+use celltwin::control::changeover::{TEMPLATE_EXTENT_PX, check_turn_distinct, drawing_holes_mm, outline_model};
+use celltwin::control::{GammaBound, bounded_grasp};
+use celltwin::fit::{self, CupPlan};
+use celltwin::grasp::{GraspPlan, SearchMode};
 use celltwin::scenario::{FrameModel, Scenario};
 use celltwin::trial::calibrate::{offline_pose, pixel_calibration};
 use celltwin::trial::imaging::Imaging;
@@ -78,6 +80,9 @@ pub struct AnalyzeArgs {
     /// How far from p4 the template's search reaches, online px.
     #[arg(long, default_value_t = TEMPLATE_EXTENT_PX)]
     pub template_extent_px: f64,
+    /// The online locate the fit check's view must serve (`--frame`): `outline` or `template`.
+    #[arg(long, value_enum, default_value = "outline")]
+    pub locate: super::run::LocateArg,
 }
 
 /// Runs the measurement (and the plan) and prints it.
@@ -119,10 +124,11 @@ pub fn run(args: &AnalyzeArgs) -> anyhow::Result<i32> {
         }
         _ => vision::analyze(&img, &OfflineParams::default())?,
     };
-    let plan = match mm_per_px {
+    let planned = match mm_per_px {
         Some(d) => Some(plan(&result, d, &scenario, &args.search)?),
         None => None,
     };
+    let plan = planned.as_ref().map(|(p, _)| p.clone());
     let template = |outline: Option<&OutlineModel>| -> anyhow::Result<Template> {
         let outline = outline.context("a template needs the frame model (--frame, or --model with --image)")?;
         Ok(Template::from_offline(&result, outline, online_mm_per_px, args.template_extent_px)?)
@@ -142,13 +148,30 @@ pub fn run(args: &AnalyzeArgs) -> anyhow::Result<i32> {
         let cups = plan.as_ref().zip(mm_per_px).map(|(p, d)| (p, scenario.spec.suction.nozzle_radius_mm / d));
         draw(&img, &result, cups, path)?;
     }
+    // With a frame model and its plan, the model against the scenario's cell (fit before physics).
+    let fitted = match (&model, &planned, mm_per_px) {
+        (Some(m), Some((p, bound)), Some(d)) => {
+            let radius = scenario.spec.suction.nozzle_radius_mm;
+            let pose = *result.frame.as_ref().context("the frame model's outline was registered")?.pose();
+            let cups = p.nozzles.map(|n| pose.to_model([n.x, n.y]));
+            Some(fit::check(&scenario.spec, m, &CupPlan::from_photo(p, bound, cups, d, radius), args.locate.method()))
+        }
+        _ => None,
+    };
+    if let Some(f) = &fitted {
+        report["fit"] = serde_json::to_value(f)?;
+    }
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
         print_summary(&source, &result, plan.as_ref(), mm_per_px);
+        if let Some(f) = &fitted {
+            super::check::print_fit(f, &args.scenario.as_ref().map_or("the default scenario".to_string(), |p| p.display().to_string()));
+        }
     }
-    Ok(match &plan {
-        Some(p) if !p.feasible => 1,
+    Ok(match (&plan, &fitted) {
+        (Some(p), _) if !p.feasible => 1,
+        (_, Some(f)) if !f.fits() => 1,
         _ => 0,
     })
 }
@@ -180,14 +203,11 @@ fn photograph(model: &FrameModel, args: &AnalyzeArgs, scenario: &Scenario) -> an
     Ok((imaging.offline_photo(&scenario, 0, pose, &mut rng)?, d))
 }
 
-/// The grasp plan for the measured frame with the scenario's suction head at `d` mm/px.
-fn plan(result: &OfflineResult, d: f64, scenario: &Scenario, search: &str) -> anyhow::Result<GraspPlan> {
-    let s = &scenario.spec.suction;
-    let square = NozzleSquare { pitch: s.pitch_mm / d, radius: s.nozzle_radius_mm / d };
+/// The grasp plan for the measured frame with the scenario's suction head at `d` mm/px, its cup
+/// angle bounded by the cups' adjust range less the scenario's rotation play.
+fn plan(result: &OfflineResult, d: f64, scenario: &Scenario, search: &str) -> anyhow::Result<(GraspPlan, GammaBound)> {
     let mode = if search == "paper" { SearchMode::Paper } else { SearchMode::MaxClearance };
-    let mut params = SearchParams::new(mode, &square);
-    params.max_rotation_rad = s.adjust_range_deg.to_radians();
-    Ok(plan_grasp(&grasp_input(result), &square, &params)?)
+    Ok(bounded_grasp(result, d, &scenario.spec.suction, scenario.spec.placement.angle_deg, mode)?)
 }
 
 /// The `grasp` object of the report.

@@ -14,7 +14,7 @@ use super::ControlError;
 use super::guidance::{MarkOffset, offline_mark};
 use crate::calib::{PixelScale, pixel_scale};
 use crate::geom::{P2, Polygon, Shape};
-use crate::grasp::{GraspInput, GraspPlan, HoleShape, NozzleSquare, OutlineMeasure, SearchMode, SearchParams, plan_grasp};
+use crate::grasp::{GraspInput, GraspPlan, HoleShape, NozzleSquare, OutlineMeasure, SearchMode, SearchParams, plan_within_bound};
 use crate::scenario::{FrameModel, Suction};
 use crate::vision::register::{OUTLINE_TURN_MARGIN, turn_asymmetry};
 use crate::vision::{ModelFit, OfflineParams, OfflineResult, OutlineModel, PointPx, Template, TurnCheck, analyze_frame};
@@ -54,11 +54,16 @@ pub struct FramePlan {
     /// The grasp point in the frame's local coordinates (the model's: x along its length, y
     /// across, origin the model's), mm.
     pub grip_local_mm: [f64; 2],
+    /// The planned nozzle cups' centres in the frame model's coordinates, mm (numbered as
+    /// [`GraspPlan::nozzles`]).
+    pub cups_local_mm: [[f64; 2]; 4],
     /// The online locate template (the model's outline and the measured holes), scaled to the
     /// online camera.
     pub template: Template,
     /// The frame's nominal thickness (from its drawing), mm.
     pub thickness_mm: f64,
+    /// The bound the plan's cup angle was searched within.
+    pub gamma_bound: GammaBound,
 }
 
 /// A drawing's shape in frame-local mm.
@@ -128,18 +133,49 @@ pub fn check_turn_distinct(model: &FrameModel, online_mm_per_px: f64) -> Result<
     Ok(())
 }
 
+/// The bound on the plan's cup angle: the cups' adjust range less the placement's rotation play.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct GammaBound {
+    /// The bound on |γ|, degrees.
+    pub bound_deg: f64,
+    /// Whether the plan's |γ| is within it (false: no hole-free placement is).
+    pub within: bool,
+    /// The clearance of the best plan within the whole adjust range, when the bound traded
+    /// clearance away, mm.
+    pub wider_clearance_mm: Option<f64>,
+    /// That plan's γ, degrees.
+    pub wider_gamma_deg: Option<f64>,
+}
+
+/// Plan the grasp of a measured frame (px) with `mode` for the nominal suction head at
+/// `d_p_mm_per_px`, keeping |γ| within the cups' adjust range less `angle_play_deg`, the
+/// placement's rotation play, where a hole-free placement allows (see
+/// [`crate::grasp::plan_within_bound`]).
+pub fn bounded_grasp(offline: &OfflineResult, d_p_mm_per_px: f64, suction: &Suction, angle_play_deg: f64, mode: SearchMode) -> Result<(GraspPlan, GammaBound), ControlError> {
+    let square = NozzleSquare { pitch: suction.pitch_mm / d_p_mm_per_px, radius: suction.nozzle_radius_mm / d_p_mm_per_px };
+    let range = suction.adjust_range_deg;
+    let b = plan_within_bound(&grasp_input(offline), &square, &SearchParams::new(mode, &square), (range - angle_play_deg).max(0.0).to_radians(), range.to_radians())?;
+    let bound = GammaBound {
+        bound_deg: b.bound_rad.to_degrees(),
+        within: b.within_bound,
+        wider_clearance_mm: b.wider.as_ref().map(|w| w.clearance * d_p_mm_per_px),
+        wider_gamma_deg: b.wider.as_ref().map(|w| w.gamma.to_degrees()),
+    };
+    Ok((b.plan, bound))
+}
+
 /// Plan a frame model from one offline photo: register its drawing's outline and measure it,
 /// plan the grasp with `mode` for the nominal suction head (scaled by the calibrated
-/// `d_p_mm_per_px`), and build the online template at `online_mm_per_px`. Refuses a model that
-/// looks the same turned by 180° ([`check_turn_distinct`]).
-pub fn plan_frame(model: &FrameModel, image: &GrayImage, d_p_mm_per_px: f64, online_mm_per_px: f64, suction: &Suction, mode: SearchMode) -> Result<FramePlan, ControlError> {
+/// `d_p_mm_per_px`) with |γ| bounded by the cups' adjust range less `angle_play_deg`
+/// ([`bounded_grasp`]), and build the online template at `online_mm_per_px`. Refuses a model
+/// that looks the same turned by 180° ([`check_turn_distinct`]).
+pub fn plan_frame(model: &FrameModel, image: &GrayImage, d_p_mm_per_px: f64, online_mm_per_px: f64, suction: &Suction, angle_play_deg: f64, mode: SearchMode) -> Result<FramePlan, ControlError> {
     check_turn_distinct(model, online_mm_per_px)?;
     let outline = outline_model(model)?;
     let drawing_holes = drawing_holes_mm(model);
     let fit = ModelFit { model: &outline, px_per_mm: None, turn: TurnCheck::Holes(&drawing_holes) };
     let offline = analyze_frame(image, &fit, &OfflineParams::default())?;
-    let square = NozzleSquare { pitch: suction.pitch_mm / d_p_mm_per_px, radius: suction.nozzle_radius_mm / d_p_mm_per_px };
-    let grasp = plan_grasp(&grasp_input(&offline), &square, &SearchParams::new(mode, &square))?;
+    let (grasp, gamma_bound) = bounded_grasp(&offline, d_p_mm_per_px, suction, angle_play_deg, mode)?;
     if !grasp.feasible {
         return Err(ControlError::NoFeasibleGrasp { model: model.name.clone(), overlap_mm2: grasp.overlap_area * d_p_mm_per_px * d_p_mm_per_px });
     }
@@ -157,10 +193,12 @@ pub fn plan_frame(model: &FrameModel, image: &GrayImage, d_p_mm_per_px: f64, onl
         centre: offset(pose.origin_px),
         gamma_deg: grasp.gamma.to_degrees(),
         grip_local_mm: pose.to_model(grip_px),
+        cups_local_mm: grasp.nozzles.map(|n| pose.to_model([n.x, n.y])),
         grasp,
         template,
         offline,
         thickness_mm: model.thickness_m * 1e3,
+        gamma_bound,
     })
 }
 
@@ -183,6 +221,9 @@ pub struct FramePlanSummary {
     pub gamma_deg: f64,
     /// Smallest cup-to-edge clearance of the plan, mm.
     pub clearance_mm: f64,
+    /// The bound on |γ| the plan was searched within (absent in reports written before it).
+    #[serde(default)]
+    pub gamma_bound: Option<GammaBound>,
 }
 
 impl FramePlan {
@@ -197,6 +238,8 @@ impl FramePlan {
             vartheta_deg: self.grip.vartheta_deg,
             gamma_deg: self.gamma_deg,
             clearance_mm: self.grasp.clearance * d_p_mm_per_px,
+            gamma_bound: Some(self.gamma_bound),
         }
     }
+
 }

@@ -7,7 +7,7 @@ use super::{CameraId, CommandError};
 pub const NOZZLES: usize = 4;
 
 /// One of the conveyor's two stations.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Station {
     /// Where a full pallet is stopped for the robot to pick from (seed 000: the loading station).
     Loading,

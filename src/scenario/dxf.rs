@@ -33,7 +33,7 @@ use dxf::{Drawing, DxfError, ExpectedType};
 use nalgebra::{Matrix2, Vector2};
 
 use super::error::{InputError, Location, SourceText, read_bytes};
-use super::frame_model::{DEFAULT_DENSITY_KG_M3, DEFAULT_MIN_WEB_MM, FrameModel, MAX_HOLES, MAX_POLYGON_VERTICES, check_webs};
+use super::frame_model::{DEFAULT_DENSITY_KG_M3, DEFAULT_MIN_WEB_MM, DENSITY_RANGE_KG_M3, FrameModel, MAX_HOLES, MAX_POLYGON_VERTICES, MIN_WEB_RANGE_MM, THICKNESS_RANGE_MM, check_webs, hole_problem, outline_extent_mm, outline_problem};
 use crate::geom::{P2, Polygon, Shape, arc_segments, point_segment_distance};
 
 /// Plate thickness assumed for a drawing when none is given, mm.
@@ -89,13 +89,11 @@ pub fn parse(path: &Path, text: &str, options: &DxfOptions) -> Result<FrameModel
 pub fn parse_bytes(path: &Path, bytes: &[u8], options: &DxfOptions) -> Result<FrameModel, InputError> {
     let at = |line: Option<usize>| Location { path: path.to_path_buf(), line };
     let invalid = |line, field: &str, problem: String, expected: &str| InputError::Invalid { at: at(line), field: field.into(), problem, expected: expected.into() };
-    for (field, v) in [("thickness_mm", options.thickness_mm), ("density_kg_m3", options.density_kg_m3)] {
-        if !(v.is_finite() && v > 0.0) {
-            return Err(invalid(None, field, format!("{v} is not positive"), "a finite number > 0"));
+    let ranges = [("thickness_mm", options.thickness_mm, THICKNESS_RANGE_MM), ("density_kg_m3", options.density_kg_m3, DENSITY_RANGE_KG_M3), ("min_web_mm", options.min_web_mm, MIN_WEB_RANGE_MM)];
+    for (field, v, [lo, hi]) in ranges {
+        if !(v.is_finite() && (lo..=hi).contains(&v)) {
+            return Err(invalid(None, field, format!("{v} is not plausible"), &format!("a number from {lo} to {hi}")));
         }
-    }
-    if !(options.min_web_mm.is_finite() && options.min_web_mm >= 0.0) {
-        return Err(invalid(None, "min_web_mm", format!("{} is negative", options.min_web_mm), "a finite number >= 0"));
     }
     if bytes.iter().all(u8::is_ascii_whitespace) {
         return Err(InputError::Syntax { at: at(Some(1)), message: "the file is empty; expected a DXF drawing".into() });
@@ -993,6 +991,14 @@ fn build(path: &Path, mut loops: Vec<Loop>, options: &DxfOptions, hint: &str) ->
     };
     let holes: Vec<Shape> = loops.iter().map(|l| place(&l.shape)).collect();
     let outline_shape = place(&outline.shape);
+    if let Some((problem, expected)) = outline_problem(outline_extent_mm(&outline_shape)) {
+        return Err(invalid(Some(&Origin { what: format!("{} (the outline)", outline.origin.what), ..outline.origin.clone() }), "", problem, expected));
+    }
+    for (l, hole) in loops.iter().zip(&holes) {
+        if let Some((problem, expected)) = hole_problem(hole) {
+            return Err(invalid(Some(&Origin { what: format!("{} (a hole)", l.origin.what), ..l.origin.clone() }), "", problem, expected));
+        }
+    }
     let min_web = options.min_web_mm * 1e-3;
     check_webs(&SourceText { path, text: "" }, &outline_shape, &holes, min_web).map_err(|e| match e {
         // The check names holes by index; point at the hole's entity instead.

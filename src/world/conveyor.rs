@@ -84,7 +84,7 @@ impl PhysicsHooks for BeltHooks {
 
 /// A station's devices and their state.
 pub(crate) struct StationDevice {
-    stopper: ColliderHandle,
+    pub(crate) stopper: ColliderHandle,
     /// The stopper blade's centre.
     pub(crate) blade: Isometry3<f64>,
     beam_origin: Vector3<f64>,
