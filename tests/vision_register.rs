@@ -103,3 +103,87 @@ fn a_frame_turned_by_180_is_found_turned() {
         }
     }
 }
+
+/// The rounded frame of `offline_scene` (its outline the same turned by 180°) at the cell's
+/// online scale, its origin at `centre`.
+fn rounded_online(centre: [f64; 2], angle_deg: f64, seed: u64) -> FrameScene {
+    let k = OFFLINE_MM_PER_PX / CELL_ONLINE_MM_PER_PX;
+    let (s, c) = angle_deg.to_radians().sin_cos();
+    let (x, y) = (860.0 * k, 420.0 * k);
+    offline_scene([0.0, 0.0], angle_deg, 3.0, seed).zoomed(k, (720, 540), [centre[0] + c * x - s * y, centre[1] + s * x + c * y])
+}
+
+#[test]
+fn a_rounded_frame_turned_by_180_is_told_by_its_holes() {
+    let t = template(&offline_scene([1296.0, 972.0], 0.7, 3.0, 8));
+    for angle in [183.0, -2.0] {
+        let scene = rounded_online([358.6, 271.1], angle, 22);
+        let img = scene.render();
+        for (name, found) in [("template", locate(&img, &t, &LocateParams::default())), ("outline", locate_outline(&img, &t, &LocateParams::default()))] {
+            let l = found.unwrap_or_else(|e| panic!("{name} at {angle}°: {e}"));
+            let (o, a, m) = pose_errors(t.outline(), &l.pose, &scene.pose(CELL_ONLINE_MM_PER_PX));
+            println!("rounded {name} at {angle}°: origin {o:.4} px, θ {a:.4}°, p4 {m:.4} px, turn {:?}", l.turn);
+            assert!(l.turn.outline_margin.abs() < 0.01 && l.turn.hole_margin.is_some_and(|h| h > 0.9), "{name}: {:?}", l.turn);
+            assert!(m <= 0.1 && a <= 0.05, "{name} at {angle}°: {m} px {a}°");
+        }
+    }
+}
+
+#[test]
+fn a_symmetric_outline_without_holes_to_tell_its_turn_is_not_located() {
+    let scene = offline_scene([1296.0, 972.0], 0.7, 3.0, 8);
+    let model = OutlineModel::new(&scene.outline_mm(OFFLINE_MM_PER_PX)).unwrap();
+    let fit = ModelFit { model: &model, px_per_mm: None, turn: TurnCheck::Holes(&[]) };
+    assert!(matches!(analyze_frame(&scene.render(), &fit, &OfflineParams::default()), Err(VisionError::Ambiguous { .. })));
+    let t = Template::new(model, Vec::new(), CELL_ONLINE_MM_PER_PX, 1000.0).unwrap();
+    let img = rounded_online([361.0, 268.0], 3.0, 23).render();
+    for found in [locate(&img, &t, &LocateParams::default()), locate_outline(&img, &t, &LocateParams::default())] {
+        match found {
+            Err(VisionError::NotFound { reason, .. }) => assert!(reason.contains("ambiguous") && reason.contains("180°"), "{reason}"),
+            other => panic!("expected an ambiguous turn, got {other:?}"),
+        }
+    }
+}
+
+#[test]
+fn occluded_and_damaged_stretches_of_a_notched_outline_do_not_move_the_pose() {
+    let t = template(&notched_offline_scene([1296.0, 972.0], 1.5, 3.0, 7));
+    let k = OFFLINE_MM_PER_PX / CELL_ONLINE_MM_PER_PX;
+    let (centre, angle) = ([359.4, 270.8], 2.5);
+    let scene = notched_offline_scene([0.0, 0.0], angle, 3.0, 31).zoomed(k, (720, 540), mark_for(centre, angle));
+    let mut img = scene.render();
+    // A dark block over 60 px of the top side (one notch with it), and a bright burr 3 px proud
+    // of the bottom side over 20 px.
+    let truth = scene.pose(CELL_ONLINE_MM_PER_PX);
+    let top = truth.to_image([50.0 * 0.08436, 420.0 * 0.08436]);
+    let bottom = truth.to_image([-150.0 * 0.08436, -420.0 * 0.08436]);
+    for y in (top[1] - 6.0) as u32..(top[1] + 4.0) as u32 {
+        for x in (top[0] - 30.0) as u32..(top[0] + 30.0) as u32 {
+            img.put_pixel(x, y, image::Luma([55]));
+        }
+    }
+    for y in bottom[1] as u32..(bottom[1] + 3.0) as u32 {
+        for x in (bottom[0] - 10.0) as u32..(bottom[0] + 10.0) as u32 {
+            img.put_pixel(x, y, image::Luma([200]));
+        }
+    }
+    for (name, found) in [("template", locate(&img, &t, &LocateParams::default())), ("outline", locate_outline(&img, &t, &LocateParams::default()))] {
+        let l = found.unwrap_or_else(|e| panic!("{name}: {e}"));
+        let (o, a, m) = pose_errors(t.outline(), &l.pose, &truth);
+        println!("occluded {name}: origin {o:.4} px, θ {a:.4}°, p4 {m:.4} px, score {:.3}", l.score);
+        assert!(m <= 0.1 && o <= 0.1 && a <= 0.05, "{name}: {m} px {a}°");
+    }
+}
+
+#[test]
+fn a_frame_whose_mark_point_leaves_the_view_is_not_located() {
+    let t = template(&notched_offline_scene([1296.0, 972.0], 1.5, 3.0, 7));
+    let k = OFFLINE_MM_PER_PX / CELL_ONLINE_MM_PER_PX;
+    // The frame's right end and p4 lie 40 px beyond the right border.
+    let scene = notched_offline_scene([0.0, 0.0], 1.0, 3.0, 32).zoomed(k, (720, 540), [760.0, 420.0]);
+    let img = scene.render();
+    for found in [locate(&img, &t, &LocateParams::default()), locate_outline(&img, &t, &LocateParams::default())] {
+        println!("{found:?}");
+        assert!(matches!(found, Err(VisionError::NotFound { .. } | VisionError::NoOutline { .. })), "{found:?}");
+    }
+}

@@ -407,6 +407,9 @@ pub fn locate(img: &GrayImage, template: &Template, params: &LocateParams) -> Re
     };
     let outline = &template.outline;
     let first = register::register(img, outline, start(&best), Scale::Held).ok_or_else(|| not_found(0.0, "the outline could not be registered at the search's pose".into()))?;
+    if first.score() < params.min_score {
+        return Err(not_found(first.score(), "the outline does not match the image's edges".into()));
+    }
     let first_mark = first.pose.to_image(mark_mm);
     for other in candidates.iter().skip(1).filter(|c| c.cost <= SECOND_COST_RATIO * best.cost) {
         let elsewhere = |pose: &FramePose| {

@@ -638,7 +638,7 @@ pub fn register(img: &GrayImage, model: &OutlineModel, start: FramePose, scale: 
             if !(next.px_per_mm > 0.0) {
                 return None;
             }
-            let small = moved(&next, &pose) < 1e-4;
+            let small = moved(&next, &pose) < CONVERGED_PX;
             pose = next;
             if small {
                 break;
@@ -676,8 +676,11 @@ pub fn register(img: &GrayImage, model: &OutlineModel, start: FramePose, scale: 
 const MAX_SAMPLES: usize = 3000;
 /// Gauss–Newton iterations per pass, at most.
 const MAX_ITERATIONS: usize = 10;
-/// A later pass that moves no outline point further than this ends the fit, px.
-const SETTLED_PX: f64 = 0.005;
+/// A later pass that moves no outline point further than this ends the fit, px (the next one
+/// would move them by a few per cent of it).
+const SETTLED_PX: f64 = 0.05;
+/// A Gauss–Newton step that moves no outline point further than this ends a pass, px.
+const CONVERGED_PX: f64 = 1e-3;
 
 /// The Tukey-weighted normal equations of residuals with their derivatives (the scale's held
 /// where `free` is false: its row is the identity), and the robust scatter they were weighted by.
