@@ -608,7 +608,7 @@ proptest! {
         for b in &bytes {
             mutate_bytes(&mut raw, b);
         }
-        // Through `celltwin locate` itself: the command guards what the library does not yet.
+        // Through `celltwin locate` itself: loading, locating and reporting.
         let image = online_png();
         let result = finished(bounded(move || -> std::io::Result<(Option<i32>, String)> {
             let dir = tempfile::tempdir()?;
@@ -879,16 +879,15 @@ proptest! {
 // ---------------------------------------------------------------------------------------------
 // Regressions: what the fuzzing above found, kept as named tests.
 
-/// Found by `calibration_csv_…`: an x_mm of 1e308 parsed as a finite number, and the fit of the
-/// pairs overflowed to an infinite RMS instead of an error.
 /// Found by `locate_template_json_…`: a template point of 1.8e19 px made `vision::locate`'s pixel
-/// offsets overflow (a panic in a debug build). `celltwin locate` now refuses such a template;
-/// `Template::load` itself (vision, outside this branch) does not bound its points yet.
+/// offsets overflow (a panic in a debug build). The template now holds the outline in mm; one that
+/// reaches 1e19 mm (or a pixel size that makes a frame millions of pixels around) is refused by
+/// `Template::load`, with the file's name.
 #[test]
 fn a_template_point_of_1e19_px_is_refused_by_locate_not_a_panic() {
     let (_, template) = png_seeds();
     let mut doc = serde_json::to_value(template).unwrap();
-    doc["points"][3] = serde_json::json!([u64::MAX, 0.0]);
+    doc["outline_mm"][3] = serde_json::json!([u64::MAX, 0.0]);
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("template.json");
     std::fs::write(&path, doc.to_string()).unwrap();
@@ -945,6 +944,8 @@ fn a_scenario_naming_a_missing_frame_model_names_its_own_line() {
     assert!(e.starts_with(&format!("{}:{}: field `frames[0]`", path.display(), frames + 1)) && e.contains("/&"), "{e}");
 }
 
+/// Found by `calibration_csv_…`: an x_mm of 1e308 parsed as a finite number, and the fit of the
+/// pairs overflowed to an infinite RMS instead of an error.
 #[test]
 fn a_calibration_cell_of_1e308_is_an_error_naming_its_line_not_an_infinite_fit() {
     let path = root().join("assets/calib/table9.csv");

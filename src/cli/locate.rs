@@ -19,17 +19,10 @@ pub struct LocateArgs {
     pub json: bool,
 }
 
-/// Template points farther than this from p4 (online px) are not a frame's: `vision::locate`'s
-/// integer pixel offsets would overflow on them. (`Template::load` does not bound them yet.)
-const MAX_TEMPLATE_OFFSET_PX: f64 = 1e6;
-
 /// Runs the location and prints it; a frame that is not found is an error (exit 2).
 pub fn run(args: &LocateArgs) -> anyhow::Result<i32> {
     let img = vision::load_gray(&args.image)?;
     let template = Template::load(&args.template)?;
-    if let Some(p) = template.points().iter().find(|p| p[0].abs().max(p[1].abs()) > MAX_TEMPLATE_OFFSET_PX) {
-        anyhow::bail!("{}: template point ({}, {}) px lies beyond ±{MAX_TEMPLATE_OFFSET_PX} px of p4; expected a frame's outline near p4", args.template.display(), p[0], p[1]);
-    }
     let start = std::time::Instant::now();
     let found = vision::locate(&img, &template, &LocateParams::default())?;
     let ms = start.elapsed().as_secs_f64() * 1e3;

@@ -84,6 +84,11 @@ impl From<Template> for TemplateFile {
 /// Fewest search points a template needs.
 const MIN_TEMPLATE_POINTS: usize = 20;
 
+/// Longest outline a template takes, online px: a frame that fills a 4K-wide view is about
+/// 15,000 px around; far longer is a unit error or a hostile file (the search samples the
+/// outline once per pixel).
+const MAX_TEMPLATE_PERIMETER_PX: f64 = 1e5;
+
 impl Template {
     /// A template of the outline `outline` with the holes `holes_mm` (frame-local mm, as
     /// measured offline) at `online_mm_per_px`, its search reaching `extent_px` (online px) from
@@ -98,6 +103,21 @@ impl Template {
             return Err(VisionError::BadParameter { name: "holes_mm", value: "a non-finite coordinate".into(), expected: "finite hole coordinates" });
         }
         let k = 1.0 / online_mm_per_px;
+        let ring = outline.points_mm();
+        let perimeter_px = k * (0..ring.len()).map(|i| {
+            let (a, b) = (ring[i], ring[(i + 1) % ring.len()]);
+            (b[0] - a[0]).hypot(b[1] - a[1])
+        }).sum::<f64>();
+        if !(perimeter_px <= MAX_TEMPLATE_PERIMETER_PX) {
+            return Err(VisionError::BadParameter { name: "outline_mm", value: format!("an outline {perimeter_px:e} px around"), expected: "an outline at most 1e5 online px around (a frame's, in mm at the online pixel size); this one reaches beyond" });
+        }
+        // Holes lie inside the frame; one far outside (beyond the outline's own size again) is not
+        // a measurement, and would make the hole probes' grids unbounded.
+        let (lo, hi) = (outline.corners_mm()[0], outline.corners_mm()[2]);
+        let margin = (hi[0] - lo[0]).max(hi[1] - lo[1]);
+        if holes_mm.iter().flat_map(|h| &h.points).any(|p| p.x < lo[0] - margin || p.x > hi[0] + margin || p.y < lo[1] - margin || p.y > hi[1] + margin) {
+            return Err(VisionError::BadParameter { name: "holes_mm", value: "a hole vertex far outside the outline".into(), expected: "holes inside the frame's outline" });
+        }
         let mark = outline.corners_mm()[3];
         let square = FramePose { origin_px: [0.0, 0.0], axis_deg: 0.0, px_per_mm: k };
         let origin = square.to_image(mark);
@@ -183,11 +203,13 @@ pub struct LocateParams {
     /// The rotation θ is searched in [−range, +range], degrees.
     pub angle_range_deg: f64,
     /// Least fraction of the measured outline samples in view whose edge lies on the registered
-    /// outline ([`Registration::score`]).
+    /// outline ([`Registration::score`]). An occluded stretch costs its share and the samples
+    /// beside it (a dark block over 80 px of one side leaves 0.78); a wrong pose leaves far less.
     pub min_score: f64,
     /// Fewest outline samples (about one per pixel) that must be in view.
     pub min_points_in_view: usize,
-    /// Largest standard error of the mark point from the fit, px.
+    /// Largest standard error of the mark point from the fit, px (0.04: the 0.1 px acceptance at
+    /// 2.5 σ; an 80 px occluded stretch of one side leaves 0.032).
     pub max_mark_sd_px: f64,
     /// Largest standard error of θ from the fit, degrees.
     pub max_theta_sd_deg: f64,
@@ -197,7 +219,7 @@ pub struct LocateParams {
 
 impl Default for LocateParams {
     fn default() -> Self {
-        Self { angle_range_deg: 20.0, min_score: 0.8, min_points_in_view: 60, max_mark_sd_px: 0.03, max_theta_sd_deg: 0.015, canny: CannyParams::default() }
+        Self { angle_range_deg: 20.0, min_score: 0.7, min_points_in_view: 60, max_mark_sd_px: 0.04, max_theta_sd_deg: 0.015, canny: CannyParams::default() }
     }
 }
 
