@@ -222,9 +222,9 @@ fn a_drawing_beyond_any_phone_frame_or_with_an_unmachinable_hole_names_the_entit
         + &Dxf::default().g(0, "ENDSEC").g(0, "EOF").0;
     let (line, message) = error(&metres);
     assert_eq!(line, Some(line_of(&metres, "LWPOLYLINE")), "{message}");
-    assert!(message.contains("entities[0] (the outline)") && message.contains("beyond any phone frame") && message.contains("from 10 to 400 mm"), "{message}");
+    assert!(message.contains("entities[0] (LWPOLYLINE)") && message.contains("the outline is") && message.contains("beyond any phone frame") && message.contains("from 10 to 400 mm"), "{message}");
     let tiny = Dxf::entities(rounded_rect(Dxf::default(), [0.0, 0.0], 140.0, 70.0, 5.0).circle([10.0, 0.0], 1e-9));
     let (line, message) = error(&tiny);
     assert_eq!(line, Some(line_of(&tiny, "CIRCLE")), "{message}");
-    assert!(message.contains("entities[1] (a hole)") && message.contains("machined") && message.contains("at least 0.1 mm across"), "{message}");
+    assert!(message.contains("entities[1] (CIRCLE)") && message.contains("the hole is") && message.contains("machined") && message.contains("at least 0.1 mm across"), "{message}");
 }

@@ -992,11 +992,11 @@ fn build(path: &Path, mut loops: Vec<Loop>, options: &DxfOptions, hint: &str) ->
     let holes: Vec<Shape> = loops.iter().map(|l| place(&l.shape)).collect();
     let outline_shape = place(&outline.shape);
     if let Some((problem, expected)) = outline_problem(outline_extent_mm(&outline_shape)) {
-        return Err(invalid(Some(&Origin { what: format!("{} (the outline)", outline.origin.what), ..outline.origin.clone() }), "", problem, expected));
+        return Err(invalid(Some(&outline.origin), "", problem, expected));
     }
     for (l, hole) in loops.iter().zip(&holes) {
         if let Some((problem, expected)) = hole_problem(hole) {
-            return Err(invalid(Some(&Origin { what: format!("{} (a hole)", l.origin.what), ..l.origin.clone() }), "", problem, expected));
+            return Err(invalid(Some(&l.origin), "", problem, expected));
         }
     }
     let min_web = options.min_web_mm * 1e-3;
