@@ -2,7 +2,7 @@
 //! and the position motors hold a pose under gravity.
 
 use celltwin::scenario::Scenario;
-use celltwin::world::ur5::forward_kinematics;
+use celltwin::control::arm::ArmModel;
 use celltwin::port::{ArmIo, CellIo, CommandError};
 use celltwin::world::World;
 use rand::{Rng, SeedableRng};
@@ -28,7 +28,7 @@ fn tool0_of_the_multibody_matches_dh_forward_kinematics_for_100_random_joint_vec
             assert!((a - b).abs() < 1e-5, "encoder {enc:?} vs {q:?}");
         }
         let sim = w.truth().arm_tool0.unwrap();
-        let dh = base * forward_kinematics(&q);
+        let dh = base * ArmModel::ur5().forward(&q);
         let e = dh.inverse() * sim;
         worst_mm = worst_mm.max(e.translation.vector.norm() * 1e3);
         worst_mrad = worst_mrad.max(e.rotation.angle() * 1e3);
@@ -72,7 +72,6 @@ fn the_arm_follows_joint_targets_and_refuses_ones_past_its_limits() {
 #[test]
 fn in_a_ur5_cell_the_suction_head_on_tool0_picks_a_frame_from_the_fixture() {
     use celltwin::scenario::CellKind;
-    use celltwin::world::ur5::inverse_kinematics;
     use nalgebra::{Isometry3, UnitQuaternion, Vector3};
     let mut s = Scenario::default_embedded().unwrap();
     s.spec.cell = CellKind::Ur5;
@@ -92,7 +91,7 @@ fn in_a_ur5_cell_the_suction_head_on_tool0_picks_a_frame_from_the_fixture() {
         let tool0 = base.inverse() * head * flip;
         let reference = [0.0, -1.2, 1.2, -1.57, -1.57, 0.0];
         let d = |q: &[f64; 6]| q.iter().zip(&reference).map(|(a, b)| (a - b).powi(2)).sum::<f64>();
-        inverse_kinematics(&tool0, 0.0).into_iter().min_by(|a, b| d(a).total_cmp(&d(b))).expect("reachable")
+        ArmModel::ur5().inverse(&tool0, 0.0).into_iter().map(|s| s.joints_rad).min_by(|a, b| d(a).total_cmp(&d(b))).expect("reachable")
     };
     let at = grip(0.0);
     w.set_arm_joints(joints_for(at)).unwrap();

@@ -6,6 +6,7 @@
 mod analyze;
 mod calibrate;
 mod check;
+mod kin;
 mod locate;
 mod merge;
 mod render;
@@ -38,6 +39,9 @@ pub enum Command {
     Locate(locate::LocateArgs),
     /// Calibrate from measured data (e.g. `calibrate nine-point --points PAIRS.csv`).
     Calibrate(calibrate::CalibrateArgs),
+    /// The UR5's nominal kinematics: `kin fk Q1..Q6` (degrees) or `kin ik X Y Z RX RY RZ` (mm,
+    /// degrees; R = Rz·Ry·Rx); exit 1 if the pose is out of reach.
+    Kin(kin::KinArgs),
     /// Render a scenario's camera views as PNG files.
     Render(render::RenderArgs),
     /// Run a scenario's trials in the closed loop and report (exit 1 if acceptance is not met).
@@ -58,6 +62,7 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
         Some(Command::Analyze(args)) => analyze::run(&args),
         Some(Command::Locate(args)) => locate::run(&args),
         Some(Command::Calibrate(args)) => calibrate::run(&args),
+        Some(Command::Kin(args)) => kin::run(&args),
         Some(Command::Render(args)) => render::run(&args),
         Some(Command::Run(args)) => run::run(&args),
         Some(Command::Sweep(args)) => sweep::run(&args),

@@ -1,5 +1,7 @@
-//! The cell controller of seed 000 (§3.4 Figure 3, §4.5): the loading cycle as a state machine
-//! driven by IO signals, the guidance math of eqs. 12–18 and the offline changeover.
+//! The cell controllers: seed 000's gantry cell (§3.4 Figure 3, §4.5: the loading cycle as a
+//! state machine driven by IO signals, the guidance math of eqs. 12–18 and the offline
+//! changeover) and the nominal model of seed 001's UR5 ([`arm`]: kinematics, trajectories,
+//! collision geometry).
 //!
 //! `control` is pipeline. It reaches the cell only through [`crate::port::CellIo`] (commands,
 //! IO signals, encoder readings, time) and a [`Camera`] that returns plain images; it knows the
@@ -13,6 +15,7 @@
 //! }
 //! ```
 
+pub mod arm;
 pub mod changeover;
 pub mod cycle;
 pub mod guidance;

@@ -433,8 +433,9 @@ pub fn hand_eye_calibration(scenario: &Scenario, imaging: &Imaging, rng: &mut Ch
     use crate::calib::{HandEyeNoise, HandEyeStation, PinholeIntrinsics, calibrate_hand_eye};
     use crate::render::{Camera, Instance, Intrinsics, Mesh, RingLight, Scene, Sensor};
     use crate::scenario::FrameModel;
-    use crate::world::ur5::{forward_kinematics, inverse_kinematics};
+    use crate::control::arm::ArmModel;
 
+    let arm = ArmModel::ur5();
     let spec = hand_eye_camera_spec();
     let model = FrameModel::parse(std::path::Path::new("<hand-eye target>"), &hand_eye_target_toml())?;
     let mesh = imaging.renderer.upload(&Mesh::frame(&model)?)?;
@@ -473,13 +474,13 @@ pub fn hand_eye_calibration(scenario: &Scenario, imaging: &Imaging, rng: &mut Ch
         let flange = target_in_base * camera_in_target * true_x.inverse();
         // The arm's configuration nearest to an elbow-up, wrist-down pose.
         let reference = [0.2, -1.9, 1.9, -1.6, -1.57, 0.0];
-        let Some(q) = inverse_kinematics(&flange, 0.0).into_iter().min_by(|a, b| {
+        let Some(q) = arm.inverse(&flange, 0.0).into_iter().map(|s| s.joints_rad).min_by(|a, b| {
             let d = |q: &[f64; 6]| q.iter().zip(&reference).map(|(x, r)| (x - r).powi(2)).sum::<f64>();
             d(a).total_cmp(&d(b))
         }) else {
             continue;
         };
-        let reached = forward_kinematics(&q);
+        let reached = arm.forward(&q);
         let camera = Camera { intrinsics, pose_world_from_camera: base_in_cell * reached * true_x };
         let scene = Scene { instances: vec![Instance { mesh, pose_world_from_model: base_in_cell * target_in_base * model_in_target, albedo: scenario.spec.light.frame_albedo }], light };
         let image = imaging.renderer.render(&scene, &camera, &sensor, false, rng)?.image;
@@ -499,7 +500,7 @@ pub fn hand_eye_calibration(scenario: &Scenario, imaging: &Imaging, rng: &mut Ch
             detection_rms_px: rms(&corrected),
             uncorrected_rms_px: rms(&ordered),
             ellipse_correction_max_px: ordered.iter().zip(&corrected).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max),
-            station: HandEyeStation { flange_in_base: forward_kinematics(&read), target_px: corrected },
+            station: HandEyeStation { flange_in_base: arm.forward(&read), target_px: corrected },
             true_joints: q,
             read_joints: read,
         });

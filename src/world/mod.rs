@@ -20,7 +20,7 @@ mod part;
 mod port;
 mod suction;
 mod truth;
-pub mod ur5;
+mod ur5;
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use rand::SeedableRng;

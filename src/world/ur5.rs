@@ -1,7 +1,6 @@
-//! The UR5 of seed 001: its DH model (forward and closed-form inverse kinematics, for the control
-//! module and for checking the simulation), and the arm in the world, loaded from
-//! `assets/ur5.urdf` through rapier3d-urdf as a multibody whose joints are driven by position
-//! motors.
+//! The UR5 of seed 001 in the world: the truth, loaded from `assets/ur5.urdf` through
+//! rapier3d-urdf as a multibody whose joints are driven by position motors. (The pipeline's
+//! nominal model of it — DH, kinematics, trajectories — is `control::arm`.)
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use rapier3d::prelude::*;
@@ -16,89 +15,10 @@ use crate::scenario;
 /// The UR5 URDF the world mounts.
 pub const UR5_URDF: &str = include_str!("../../assets/ur5.urdf");
 
-/// DH d1, m.
-pub const D1: f64 = 0.089159;
-/// DH a2, m.
-pub const A2: f64 = -0.425;
-/// DH a3, m.
-pub const A3: f64 = -0.39225;
-/// DH d4, m.
-pub const D4: f64 = 0.10915;
-/// DH d5, m.
-pub const D5: f64 = 0.09465;
-/// DH d6, m.
-pub const D6: f64 = 0.0823;
-
 /// Joint position motor stiffness (acceleration-based model), 1/s².
 const MOTOR_STIFFNESS: Real = 1.0e6;
 /// Joint position motor damping, 1/s.
 const MOTOR_DAMPING: Real = 2.0e3;
-
-/// The `(a, alpha, d)` of DH row `i` (0-based).
-fn dh_row(i: usize) -> (f64, f64, f64) {
-    use std::f64::consts::FRAC_PI_2;
-    [(0.0, FRAC_PI_2, D1), (A2, 0.0, 0.0), (A3, 0.0, 0.0), (0.0, FRAC_PI_2, D4), (0.0, -FRAC_PI_2, D5), (0.0, 0.0, D6)][i]
-}
-
-/// One DH link transform: `Rz(θ) · Tz(d) · Tx(a) · Rx(α)`.
-fn dh(theta: f64, (a, alpha, d): (f64, f64, f64)) -> Isometry3<f64> {
-    Isometry3::from_parts(Translation3::identity(), UnitQuaternion::from_axis_angle(&Vector3::z_axis(), theta))
-        * Isometry3::from_parts(Translation3::new(a, 0.0, d), UnitQuaternion::from_axis_angle(&Vector3::x_axis(), alpha))
-}
-
-/// Forward kinematics: DH frame 6 (`tool0`) in the DH base frame.
-pub fn forward_kinematics(q: &[f64; 6]) -> Isometry3<f64> {
-    (0..6).fold(Isometry3::identity(), |t, i| t * dh(q[i], dh_row(i)))
-}
-
-fn wrap(a: f64) -> f64 {
-    let w = a.rem_euclid(std::f64::consts::TAU);
-    if w > std::f64::consts::PI { w - std::f64::consts::TAU } else { w }
-}
-
-/// Closed-form inverse kinematics (the classic UR derivation): every joint vector (angles in
-/// (−π, π]) whose `tool0` pose in the base frame is `pose`; up to 8, none if out of reach. At
-/// the wrist singularity (θ5 = 0) θ6 is taken as `q6_hint`.
-pub fn inverse_kinematics(pose: &Isometry3<f64>, q6_hint: f64) -> Vec<[f64; 6]> {
-    let r = pose.rotation.to_rotation_matrix();
-    let (n, o, a) = (r.matrix().column(0).into_owned(), r.matrix().column(1).into_owned(), r.matrix().column(2).into_owned());
-    let p = pose.translation.vector;
-    let p5 = p - a * D6;
-    let rho = p5.x.hypot(p5.y);
-    let mut out = Vec::with_capacity(8);
-    if rho < D4.abs() {
-        return out;
-    }
-    let phi = p5.y.atan2(p5.x);
-    let s = (D4 / rho).asin();
-    for q1 in [phi + s, phi + std::f64::consts::PI - s] {
-        let (s1, c1) = q1.sin_cos();
-        let c5 = (p.x * s1 - p.y * c1 - D4) / D6;
-        if c5.abs() > 1.0 + 1e-9 {
-            continue;
-        }
-        let q5a = c5.clamp(-1.0, 1.0).acos();
-        for q5 in [q5a, -q5a] {
-            let s5 = q5.sin();
-            let q6 = if s5.abs() < 1e-10 { q6_hint } else { ((-o.x * s1 + o.y * c1) / s5).atan2((n.x * s1 - n.y * c1) / s5) };
-            let m = dh(q1, dh_row(0)).inverse() * pose * dh(q6, dh_row(5)).inverse() * dh(q5, dh_row(4)).inverse();
-            let (x, y) = (m.translation.x, m.translation.y);
-            let rm = m.rotation.to_rotation_matrix();
-            let q234 = rm[(1, 0)].atan2(rm[(0, 0)]);
-            let c3 = (x * x + y * y - A2 * A2 - A3 * A3) / (2.0 * A2 * A3);
-            if c3.abs() > 1.0 + 1e-9 {
-                continue;
-            }
-            let q3a = c3.clamp(-1.0, 1.0).acos();
-            for q3 in [q3a, -q3a] {
-                let q2 = y.atan2(x) - (A3 * q3.sin()).atan2(A2 + A3 * q3.cos());
-                let q4 = q234 - q2 - q3;
-                out.push([q1, q2, q3, q4, q5, q6].map(wrap));
-            }
-        }
-    }
-    out
-}
 
 /// The mounted arm.
 pub(crate) struct Ur5Arm {
@@ -228,25 +148,5 @@ impl Ur5Arm {
     /// The base's pose in the cell frame.
     pub(crate) fn base_pose(&self, phys: &PhysicsWorld) -> Isometry3<f64> {
         to_iso(phys.bodies[self.links[0]].position())
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn inverse_kinematics_returns_the_joint_vector_it_came_from() {
-        let qs = [[0.3, -1.2, 1.4, -0.5, 1.1, 0.7], [-2.0, -0.6, -1.9, 2.2, -0.8, -2.5], [1.0, -2.0, 0.5, 0.3, 2.0, 0.1]];
-        for q in qs {
-            let t = forward_kinematics(&q);
-            let sols = inverse_kinematics(&t, 0.0);
-            assert!(!sols.is_empty(), "{q:?}");
-            for s in &sols {
-                let e = forward_kinematics(s).inverse() * t;
-                assert!(e.translation.vector.norm() < 1e-9 && e.rotation.angle() < 1e-9, "{q:?} -> {s:?}");
-            }
-            assert!(sols.iter().any(|s| s.iter().zip(&q).all(|(a, b)| wrap(a - b).abs() < 1e-7)), "{q:?} not in {sols:?}");
-        }
     }
 }
