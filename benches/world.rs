@@ -59,7 +59,7 @@ fn simulate_second(w: &mut World, k: &mut usize, arm: bool) {
     let mut port = w.port();
     port.move_gantry(SHUTTLE[*k % 2]).unwrap();
     if arm {
-        port.move_arm(ARM[*k % 2]).unwrap();
+        port.move_arm(ARM[*k % 2], 0.0).unwrap();
     }
     for _ in 0..STEPS_PER_S {
         w.step();

@@ -13,7 +13,7 @@ fn run(trial: u64) -> Vec<Vec<VisualPose>> {
     }
     let mut port = w.port();
     port.move_gantry(GantryTarget { x_m: 0.9, y_m: 0.3, z_m: 0.1, r_rad: 1.0 }).unwrap();
-    port.move_arm([0.3, -1.0, 0.8, -0.5, 1.0, 0.2]).unwrap();
+    port.move_arm([0.3, -1.0, 0.8, -0.5, 1.0, 0.2], 0.0).unwrap();
     let mut out = Vec::new();
     for k in 0..6 {
         w.run_for(0.5);

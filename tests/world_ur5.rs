@@ -3,7 +3,7 @@
 
 use celltwin::scenario::Scenario;
 use celltwin::control::arm::ArmModel;
-use celltwin::port::{ArmIo, CellIo, CommandError};
+use celltwin::port::{ArmIo, CommandError};
 use celltwin::world::World;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -57,63 +57,81 @@ fn the_arm_holds_a_pose_under_gravity_within_one_milliradian() {
 fn the_arm_follows_joint_targets_and_refuses_ones_past_its_limits() {
     let mut w = arm_world();
     let q = [0.5, -1.0, 0.8, -0.9, -1.2, 0.3];
-    w.port().move_arm(q).unwrap();
+    w.port().move_arm(q, 0.0).unwrap();
     w.run_for(3.0);
     let enc = w.port().observe_arm().unwrap().joints_rad;
     let worst = enc.iter().zip(&q).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
     eprintln!("after a 3 s move: worst joint error {:.4} mrad", worst * 1e3);
     assert!(worst < 1e-3, "{enc:?}");
-    let e = w.port().move_arm([0.0, 0.0, 3.5, 0.0, 0.0, 0.0]).unwrap_err();
+    let e = w.port().move_arm([0.0, 0.0, 3.5, 0.0, 0.0, 0.0], 0.0).unwrap_err();
     assert!(matches!(e, CommandError::JointOutOfRange { joint: 3, .. }), "{e}");
     let mut plain = World::for_trial(&Scenario::default_embedded().unwrap(), 0).unwrap();
-    assert_eq!(plain.port().move_arm(q), Err(CommandError::NoArm));
+    assert_eq!(plain.port().move_arm(q, 0.0), Err(CommandError::NoArm));
 }
 
 #[test]
-fn in_a_ur5_cell_the_suction_head_on_tool0_picks_a_frame_from_the_fixture() {
+fn a_servo_command_moves_the_setpoints_linearly_over_its_duration() {
+    let mut w = arm_world();
+    let (q0, q1) = ([0.0, -1.2, 1.0, -1.4, -1.57, 0.0], [0.2, -1.1, 0.9, -1.3, -1.47, 0.1]);
+    w.set_arm_joints(q0).unwrap();
+    w.port().move_arm(q1, 0.5).unwrap();
+    w.run_for(0.25);
+    let mid = w.port().observe_arm().unwrap().joints_rad;
+    for j in 0..6 {
+        let want = (q0[j] + q1[j]) / 2.0;
+        assert!((mid[j] - want).abs() < 2e-3, "joint {j} at {} halfway, not {want}", mid[j]);
+    }
+    w.run_for(0.35);
+    let end = w.port().observe_arm().unwrap().joints_rad;
+    assert!(end.iter().zip(&q1).all(|(a, b)| (a - b).abs() < 1e-3), "{end:?}");
+    assert!(matches!(w.port().move_arm(q1, f64::NAN), Err(CommandError::NonFinite { .. })));
+}
+
+#[test]
+fn in_a_ur5_cell_the_suction_cup_on_the_tool_picks_a_frame_from_the_stopped_belt() {
     use celltwin::scenario::CellKind;
-    use nalgebra::{Isometry3, UnitQuaternion, Vector3};
+    use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
     let mut s = Scenario::default_embedded().unwrap();
     s.spec.cell = CellKind::Ur5;
     s.spec.ur5.enabled = true;
+    s.spec.conveyor.speed_mm_s = 0.0;
+    let tool_m = s.spec.ur5.tool_length_mm * 1e-3;
     let mut w = World::for_trial(&s, 0).unwrap();
-    let fixture = w.truth().fixture;
-    w.add_frame_at(0, fixture).unwrap();
+    let l = &s.spec.layout;
+    w.add_frame_at(0, Isometry3::translation(l.loading_station_mm[0] * 1e-3, l.loading_station_mm[1] * 1e-3, l.belt_height_mm * 1e-3)).unwrap();
     w.run_for(0.2);
     let base = w.arm_base_pose().unwrap();
     let flip = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI);
-    // Grip frame-a at (−45, 0) mm: all four cups on material.
-    let grip = |lift: f64| w_grip(&w, lift);
-    fn w_grip(w: &World, lift: f64) -> Isometry3<f64> {
-        w.truth().frames[0].pose * Isometry3::translation(-0.045, 0.0, 1.5e-3 + lift)
-    }
+    // The cup on frame-a at (−8, 6) mm: on material, near the centre of mass (one 8 mm cup far
+    // from it cannot carry the moment).
+    let grip = |w: &World, lift: f64| w.truth().frames[0].pose * Isometry3::translation(-0.008, 0.006, 1.5e-3 + lift);
     let joints_for = |head: Isometry3<f64>| {
-        let tool0 = base.inverse() * head * flip;
+        let tool0 = base.inverse() * head * flip * Translation3::new(0.0, 0.0, -tool_m);
         let reference = [0.0, -1.2, 1.2, -1.57, -1.57, 0.0];
         let d = |q: &[f64; 6]| q.iter().zip(&reference).map(|(a, b)| (a - b).powi(2)).sum::<f64>();
         ArmModel::ur5().inverse(&tool0, 0.0).into_iter().map(|s| s.joints_rad).min_by(|a, b| d(a).total_cmp(&d(b))).expect("reachable")
     };
-    let at = grip(0.0);
+    let at = grip(&w, 0.0);
     w.set_arm_joints(joints_for(at)).unwrap();
     w.run_for(0.05);
     let err = (w.truth().suction_head.translation.vector - at.translation.vector).norm();
-    assert!(err < 2e-4, "the head reaches the grip within {err} m");
-    w.port().set_vacuum(true);
+    assert!(err < 2e-4, "the cup reaches the grip within {err} m");
+    w.port().set_suction(true);
     w.step();
     let seal = w.truth().seal;
-    eprintln!("UR5 grip: head {:.4} mm from target, seal {:?}", err * 1e3, seal.fractions);
-    assert!(seal.holding.is_some() && seal.fractions.iter().all(|f| *f == 1.0), "{seal:?}");
-    // Lift 50 mm in 1 s, the joint targets following a smooth ramp (a stiff position motor
-    // given the whole step at once would fling the part).
+    eprintln!("UR5 grip: cup {:.4} mm from target, seal {:?}", err * 1e3, seal.fractions);
+    assert!(seal.holding.is_some() && seal.fractions[0] == 1.0, "{seal:?}");
+    assert!(w.port().observe_arm().unwrap().cup_sealed);
+    // Lift 50 mm in 1 s on a smooth ramp, a servo command per step.
     let (q0, q1) = (joints_for(at), joints_for(Isometry3::translation(0.0, 0.0, 0.05) * at));
     for k in 1..=240 {
         let f = k as f64 / 240.0;
         let s = f * f * (3.0 - 2.0 * f);
-        w.port().move_arm(std::array::from_fn(|i| q0[i] + (q1[i] - q0[i]) * s)).unwrap();
+        w.port().move_arm(std::array::from_fn(|i| q0[i] + (q1[i] - q0[i]) * s), 1.0 / 240.0).unwrap();
         w.step();
     }
     w.run_for(0.5);
     let t = w.truth();
     eprintln!("lifted: frame at z = {:.2} mm, still held {}", t.frames[0].pose.translation.z * 1e3, t.seal.holding.is_some());
-    assert!(t.seal.holding.is_some() && t.frames[0].pose.translation.z > fixture.translation.z + 0.045);
+    assert!(t.seal.holding.is_some() && t.frames[0].pose.translation.z > l.belt_height_mm * 1e-3 + 0.045);
 }

@@ -83,6 +83,12 @@ pub struct ScenarioFile {
     /// The UR5 arm (seed 001).
     #[serde(default)]
     pub ur5: Ur5,
+    /// The parts riding the belt of a UR5 cell (seed 001 §3), one type per frame model.
+    #[serde(default)]
+    pub parts: Parts,
+    /// How a UR5 cell tracks and grasps parts on the moving belt (seed 001 §2.6).
+    #[serde(default)]
+    pub tracking: Tracking,
     /// How the cell's calibrations are performed in the twin.
     #[serde(default)]
     pub calibration: Calibration,
@@ -321,11 +327,13 @@ pub struct Conveyor {
     pub width_mm: f64,
     /// Belt length, mm.
     pub length_mm: f64,
+    /// The belt encoder's resolution: belt travel per count, mm.
+    pub encoder_mm_per_count: f64,
 }
 
 impl Default for Conveyor {
     fn default() -> Self {
-        Conveyor { speed_mm_s: 40.0, direction_deg: 0.0, width_mm: 200.0, length_mm: 1600.0 }
+        Conveyor { speed_mm_s: 40.0, direction_deg: 0.0, width_mm: 200.0, length_mm: 1600.0, encoder_mm_per_count: 0.01 }
     }
 }
 
@@ -427,7 +435,7 @@ impl Default for Suction {
     }
 }
 
-/// The UR5 arm of seed 001.
+/// The UR5 arm of seed 001 and its tool.
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Ur5 {
@@ -437,11 +445,149 @@ pub struct Ur5 {
     pub base_mm: [f64; 3],
     /// Base rotation about z, degrees.
     pub base_yaw_deg: f64,
+    /// The true arm's link lengths and offsets (the URDF joint origins) differ from the data
+    /// sheet's by a seeded draw within ± this, mm: the pipeline plans with the data sheet.
+    pub link_error_mm: f64,
+    /// The planner's joint speed limit, deg/s.
+    pub joint_speed_deg_s: f64,
+    /// The planner's joint acceleration limit, deg/s².
+    pub joint_accel_deg_s2: f64,
+    /// The planner's tool speed limit, mm/s.
+    pub tool_speed_mm_s: f64,
+    /// The planner's tool acceleration limit, mm/s².
+    pub tool_accel_mm_s2: f64,
+    /// The suction cup's lip below tool0 along the tool's axis, mm.
+    pub tool_length_mm: f64,
+    /// The suction cup's radius, mm.
+    pub cup_radius_mm: f64,
 }
 
 impl Default for Ur5 {
     fn default() -> Self {
-        Ur5 { enabled: false, base_mm: [1000.0, 350.0, 0.0], base_yaw_deg: 180.0 }
+        Ur5 {
+            enabled: false,
+            base_mm: [1000.0, 350.0, 0.0],
+            base_yaw_deg: 180.0,
+            link_error_mm: 0.0,
+            joint_speed_deg_s: 180.0,
+            joint_accel_deg_s2: 720.0,
+            tool_speed_mm_s: 600.0,
+            tool_accel_mm_s2: 2500.0,
+            tool_length_mm: 100.0,
+            cup_radius_mm: 8.0,
+        }
+    }
+}
+
+/// How a part type is told from the belt in the colour image.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Segmentation {
+    /// A coloured part: HSV thresholds around its hue (seed 001 §2.4.3 (a)).
+    Hsv,
+    /// A metal part: grey thresholding of bright, unsaturated pixels.
+    Grey,
+}
+
+/// One type of part on the belt (the frame model at the same place in `frames`).
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PartType {
+    /// Its colour: red, green, blue albedo, 0–1 each.
+    pub rgb: [f64; 3],
+    /// How it is segmented.
+    pub segment: Segmentation,
+    /// Centre of its bin in the cell frame (x, y), mm.
+    pub bin_mm: [f64; 2],
+}
+
+/// The parts riding a UR5 cell's belt: the trials are parts, `consecutive_loads` of them on one
+/// belt run in one world.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Parts {
+    /// Gap from one part's centre to the next one's along the belt, `[min, max]` mm (uniform).
+    pub gap_mm: [f64; 2],
+    /// Offset of a part's centre across the belt from its middle, ± mm (uniform).
+    pub across_mm: f64,
+    /// Yaw of a part on the belt, ± degrees (uniform).
+    pub yaw_deg: f64,
+    /// Where parts are put on the belt, mm along it from its origin (`layout.loading_station_mm`).
+    pub spawn_mm: f64,
+    /// A bin's inner `[length, width, height]`, mm.
+    pub bin_size_mm: [f64; 3],
+    /// The part types, one per entry of `frames`, in the same order.
+    pub types: Vec<PartType>,
+}
+
+impl Default for Parts {
+    fn default() -> Self {
+        Parts { gap_mm: [150.0, 250.0], across_mm: 40.0, yaw_deg: 180.0, spawn_mm: -750.0, bin_size_mm: [180.0, 160.0, 60.0], types: Vec::new() }
+    }
+}
+
+/// How the UR5 follows a part on the moving belt.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TrackingStrategy {
+    /// Seed 001 §2.6: a PID chase of the part's position predicted from its detection and the
+    /// belt's nominal speed (eqs. 8–14), at `tracking.rate_hz`.
+    Pid,
+    /// Industrial conveyor tracking: the belt's encoder and the detection give the part's
+    /// predicted pose; the arm intercepts it on planned trajectories in the belt's moving frame.
+    Conveyor,
+}
+
+/// The UR5 cell's tracking loop (seed 001 §2.6).
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Tracking {
+    /// Which strategy.
+    pub strategy: TrackingStrategy,
+    /// The control loop's rate, Hz (the paper: 100).
+    pub rate_hz: f64,
+    /// How often the waiting arm takes a picture of the belt, Hz.
+    pub detect_hz: f64,
+    /// The PID's proportional gains along x, y, z (eq. 14, per control period).
+    pub kp: [f64; 3],
+    /// The integral gains.
+    pub ki: [f64; 3],
+    /// The derivative gains.
+    pub kd: [f64; 3],
+    /// The PID descends once the horizontal error has stayed below this, mm.
+    pub match_tolerance_mm: f64,
+    /// ... for this long, s.
+    pub match_time_s: f64,
+    /// Height of the cup above the part's top face while matching the belt, mm.
+    pub hover_mm: f64,
+    /// How far the cup is pressed onto the part at the grasp, mm.
+    pub press_mm: f64,
+    /// The reachable window along the belt, `[start, end]` mm from its origin: a part predicted
+    /// past the end before it can be grasped is missed.
+    pub window_mm: [f64; 2],
+    /// Where the waiting camera looks, mm along the belt from its origin.
+    pub wait_mm: f64,
+    /// The waiting camera's height above the belt, mm.
+    pub camera_height_mm: f64,
+}
+
+impl Default for Tracking {
+    fn default() -> Self {
+        Tracking {
+            strategy: TrackingStrategy::Conveyor,
+            rate_hz: 100.0,
+            detect_hz: 4.0,
+            kp: [0.25, 0.25, 0.25],
+            ki: [0.004, 0.004, 0.004],
+            kd: [0.1, 0.1, 0.1],
+            match_tolerance_mm: 0.5,
+            match_time_s: 0.2,
+            hover_mm: 40.0,
+            press_mm: 1.0,
+            window_mm: [-400.0, 400.0],
+            wait_mm: -330.0,
+            camera_height_mm: 400.0,
+        }
     }
 }
 
@@ -603,7 +749,7 @@ fn validate(src: &SourceText, s: &ScenarioFile) -> Result<(), InputError> {
     if s.frames.is_empty() {
         return Err(src.invalid("frames", "no frame model is named", "at least one frame model"));
     }
-    if !(1..=64).contains(&s.consecutive_loads) {
+    if s.cell == CellKind::Gantry && !(1..=64).contains(&s.consecutive_loads) {
         return Err(src.invalid("consecutive_loads", format!("{} loads", s.consecutive_loads), "an integer from 1 to 64"));
     }
     if s.trials == 0 || s.trials > 10_000_000 {
@@ -634,6 +780,7 @@ fn validate(src: &SourceText, s: &ScenarioFile) -> Result<(), InputError> {
     check_range(src, "conveyor.direction_deg", s.conveyor.direction_deg, -360.0, 360.0)?;
     check_positive(src, "conveyor.width_mm", s.conveyor.width_mm)?;
     check_positive(src, "conveyor.length_mm", s.conveyor.length_mm)?;
+    check_range(src, "conveyor.encoder_mm_per_count", s.conveyor.encoder_mm_per_count, 1e-4, 10.0)?;
     for (i, v) in s.pallet.size_mm.iter().enumerate() {
         check_positive(src, &format!("pallet.size_mm[{i}]"), *v)?;
     }
@@ -691,12 +838,72 @@ fn validate(src: &SourceText, s: &ScenarioFile) -> Result<(), InputError> {
     if !(1..=1000).contains(&c.laser_alignments) {
         return Err(src.invalid("calibration.laser_alignments", format!("{} alignments", c.laser_alignments), "between 1 and 1000"));
     }
+    if s.cell == CellKind::Ur5 {
+        validate_ur5_cell(src, s)?;
+    }
     let a = &s.acceptance;
     check_range(src, "acceptance.min_success_rate", a.min_success_rate, 0.0, 1.0)?;
     check_positive(src, "acceptance.place_tolerance_mm", a.place_tolerance_mm)?;
     check_positive(src, "acceptance.place_tolerance_deg", a.place_tolerance_deg)?;
     check_positive(src, "acceptance.max_place_error_mm", a.max_place_error_mm)?;
     check_positive(src, "acceptance.max_place_error_deg", a.max_place_error_deg)?;
+    Ok(())
+}
+
+/// The keys of a UR5 cell: the arm and its tool, the parts and their bins, the tracking loop.
+fn validate_ur5_cell(src: &SourceText, s: &ScenarioFile) -> Result<(), InputError> {
+    if !s.ur5.enabled {
+        return Err(src.invalid("ur5.enabled", "a UR5 cell without its arm", "true for cell = \"ur5\""));
+    }
+    if !(1..=100_000).contains(&s.consecutive_loads) {
+        return Err(src.invalid("consecutive_loads", format!("{} parts", s.consecutive_loads), "an integer from 1 to 100000 (parts on one belt run)"));
+    }
+    let u = &s.ur5;
+    if !u.base_mm.iter().chain([&u.base_yaw_deg]).all(|v| v.is_finite()) {
+        return Err(src.invalid("ur5.base_mm", "a coordinate is not finite", "finite numbers"));
+    }
+    check_range(src, "ur5.link_error_mm", u.link_error_mm, 0.0, 10.0)?;
+    check_range(src, "ur5.joint_speed_deg_s", u.joint_speed_deg_s, 1.0, 180.0)?;
+    check_range(src, "ur5.joint_accel_deg_s2", u.joint_accel_deg_s2, 1.0, 5000.0)?;
+    check_range(src, "ur5.tool_speed_mm_s", u.tool_speed_mm_s, 1.0, 1000.0)?;
+    check_range(src, "ur5.tool_accel_mm_s2", u.tool_accel_mm_s2, 1.0, 20_000.0)?;
+    check_range(src, "ur5.tool_length_mm", u.tool_length_mm, 20.0, 400.0)?;
+    check_range(src, "ur5.cup_radius_mm", u.cup_radius_mm, 1.0, 50.0)?;
+    let p = &s.parts;
+    if p.types.len() != s.frames.len() {
+        return Err(src.invalid("parts.types", format!("{} part types for {} frame models", p.types.len(), s.frames.len()), "one [[parts.types]] entry per entry of `frames`, in the same order"));
+    }
+    check_travel(src, "parts.gap_mm", p.gap_mm)?;
+    check_positive(src, "parts.gap_mm", p.gap_mm[0])?;
+    check_range(src, "parts.across_mm", p.across_mm, 0.0, s.conveyor.width_mm / 2.0)?;
+    check_range(src, "parts.yaw_deg", p.yaw_deg, 0.0, 180.0)?;
+    check_range(src, "parts.spawn_mm", p.spawn_mm, -s.conveyor.length_mm / 2.0, s.conveyor.length_mm / 2.0)?;
+    for (i, v) in p.bin_size_mm.iter().enumerate() {
+        check_range(src, &format!("parts.bin_size_mm[{i}]"), *v, 10.0, 2000.0)?;
+    }
+    for (k, t) in p.types.iter().enumerate() {
+        for (c, v) in ["red", "green", "blue"].iter().zip(t.rgb) {
+            check_range(src, &format!("parts.types[{k}].rgb ({c})"), v, 0.0, 1.0)?;
+        }
+        if !t.bin_mm.iter().all(|v| v.is_finite()) {
+            return Err(src.invalid(format!("parts.types[{k}].bin_mm"), "a coordinate is not finite", "finite numbers"));
+        }
+    }
+    let t = &s.tracking;
+    check_range(src, "tracking.rate_hz", t.rate_hz, 10.0, 1000.0)?;
+    check_range(src, "tracking.detect_hz", t.detect_hz, 0.1, 60.0)?;
+    for (key, gains, hi) in [("tracking.kp", t.kp, 1.0), ("tracking.ki", t.ki, 1.0), ("tracking.kd", t.kd, 1.0)] {
+        for (axis, g) in ["x", "y", "z"].iter().zip(gains) {
+            check_range(src, &format!("{key} ({axis})"), g, 0.0, hi)?;
+        }
+    }
+    check_positive(src, "tracking.match_tolerance_mm", t.match_tolerance_mm)?;
+    check_range(src, "tracking.match_time_s", t.match_time_s, 0.0, 10.0)?;
+    check_range(src, "tracking.hover_mm", t.hover_mm, 5.0, 500.0)?;
+    check_range(src, "tracking.press_mm", t.press_mm, 0.0, 3.0)?;
+    check_travel(src, "tracking.window_mm", t.window_mm)?;
+    check_range(src, "tracking.wait_mm", t.wait_mm, -s.conveyor.length_mm / 2.0, s.conveyor.length_mm / 2.0)?;
+    check_range(src, "tracking.camera_height_mm", t.camera_height_mm, 100.0, 2000.0)?;
     Ok(())
 }
 

@@ -24,6 +24,10 @@ pub(crate) struct Belt {
     pub(crate) collider: ColliderHandle,
     pub(crate) frame: Isometry3<f64>,
     pub(crate) speed_m_s: f64,
+    /// How far the belt has travelled since the cell started, m.
+    pub(crate) travel_m: f64,
+    /// The encoder's travel per count, m.
+    count_m: f64,
 }
 
 impl Belt {
@@ -42,7 +46,17 @@ impl Belt {
             .friction(0.8)
             .active_hooks(ActiveHooks::MODIFY_SOLVER_CONTACTS);
         let collider = phys.insert_collider(co, Some(body));
-        Belt { body, collider, frame, speed_m_s: c.speed_mm_s * 1e-3 }
+        Belt { body, collider, frame, speed_m_s: c.speed_mm_s * 1e-3, travel_m: 0.0, count_m: c.encoder_mm_per_count * 1e-3 }
+    }
+
+    /// Advance the belt's travel by one step of `dt_s`.
+    pub(crate) fn advance(&mut self, dt_s: f64) {
+        self.travel_m += self.speed_m_s * dt_s;
+    }
+
+    /// The belt encoder's count: whole counts of travel.
+    pub(crate) fn encoder_counts(&self) -> i64 {
+        (self.travel_m / self.count_m).floor() as i64
     }
 
     /// The belt-frame pose `along_m` downstream of the loading station, on the surface.

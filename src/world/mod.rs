@@ -14,6 +14,7 @@
 //! fixed [`DT_S`] and is deterministic: the same scenario, seed and commands give bit-identical
 //! trajectories.
 
+mod bins;
 mod conveyor;
 mod gantry;
 mod part;
@@ -117,6 +118,8 @@ pub struct World {
     pub(crate) gantry: gantry::Gantry,
     pub(crate) suction: suction::SuctionHead,
     pub(crate) arm: Option<ur5::Ur5Arm>,
+    /// A UR5 cell's bins, one per part type.
+    pub(crate) bins: Vec<bins::Bin>,
     /// The suction head is on the UR5's tool0 (a UR5 cell) rather than on the gantry.
     pub(crate) head_on_arm: bool,
     pub(crate) light_on: bool,
@@ -152,12 +155,22 @@ impl World {
         ip.warmstart_joints = true;
 
         let belt = conveyor::Belt::build(&mut phys, spec);
-        let stations = conveyor::StationDevice::build_both(&mut phys, spec, belt.body);
-        part::build_fixture(&mut phys, spec, belt.body);
+        let mut stations = conveyor::StationDevice::build_both(&mut phys, spec, belt.body);
+        let ur5_cell = spec.cell == CellKind::Ur5;
+        let bins = if ur5_cell {
+            // Parts ride the belt freely: the stations' stoppers stay down and there is no fixture.
+            for s in &mut stations {
+                s.set_stopper(&mut phys, false);
+            }
+            bins::build(&mut phys, spec, belt.body)
+        } else {
+            part::build_fixture(&mut phys, spec, belt.body);
+            Vec::new()
+        };
         let gantry = gantry::Gantry::new(&spec.gantry, &mut phys);
-        let suction = suction::SuctionHead::new(&spec.suction);
-        let arm = if spec.ur5.enabled { Some(ur5::Ur5Arm::mount(&mut phys, &spec.ur5)?) } else { None };
-        let head_on_arm = arm.is_some() && spec.cell == CellKind::Ur5;
+        let arm = if spec.ur5.enabled { Some(ur5::Ur5Arm::mount(&mut phys, &spec.ur5, &mut arm_geometry_rng(spec.seed))?) } else { None };
+        let head_on_arm = arm.is_some() && ur5_cell;
+        let suction = if head_on_arm { suction::SuctionHead::single_cup(&spec.suction, spec.ur5.cup_radius_mm) } else { suction::SuctionHead::new(&spec.suction) };
         Ok(World {
             phys,
             rng,
@@ -170,6 +183,7 @@ impl World {
             gantry,
             suction,
             arm,
+            bins,
             head_on_arm,
             light_on: false,
             camera_triggers: Vec::new(),
@@ -252,6 +266,15 @@ impl World {
         Ok(())
     }
 
+    /// Take a part (any frame body, held or not) out of a UR5 cell: it leaves the truth and the
+    /// scene, as a part leaves a bin or falls off the belt's end. The cup lets go of it.
+    pub fn take_away_part(&mut self, id: FrameId) -> Result<(), WorldError> {
+        if self.suction.state().holding == Some(id) {
+            self.suction.set_vacuum(&mut self.phys, &self.frames, false);
+        }
+        self.take_away_frame(id)
+    }
+
     /// The pipeline's port to this world: commands and observations only.
     pub fn port(&mut self) -> CellPort<'_> {
         CellPort::new(self)
@@ -319,8 +342,9 @@ impl World {
         let carrier = self.carrier(t_next);
         self.suction.update_hold(&mut self.phys, &carrier, &self.frames);
         if let Some(arm) = &mut self.arm {
-            arm.drive(&mut self.phys);
+            arm.drive(&mut self.phys, t_next);
         }
+        self.belt.advance(DT_S);
         let hooks = conveyor::BeltHooks { belt: self.belt.collider, velocity: self.belt.surface_velocity() };
         self.phys.step_with_events(&hooks, &());
         self.time_s = t_next;
@@ -342,6 +366,18 @@ impl World {
         }
     }
 }
+
+/// The random stream that draws the true arm's geometry (`ur5.link_error_mm`): the scenario's
+/// seed alone, so that every trial of a scenario has the same arm.
+fn arm_geometry_rng(seed: u64) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(ARM_GEOMETRY_STREAM);
+    rng
+}
+
+/// The stream of [`arm_geometry_rng`], apart from the trials' (their index) and the trial
+/// module's.
+const ARM_GEOMETRY_STREAM: u64 = 1 << 43;
 
 /// A Rapier pose as an `f64` isometry.
 pub(crate) fn to_iso(p: &Pose) -> Isometry3<f64> {

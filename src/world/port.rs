@@ -78,8 +78,14 @@ impl CellIo for CellPort<'_> {
 }
 
 impl ArmIo for CellPort<'_> {
-    fn move_arm(&mut self, joints_rad: [f64; 6]) -> Result<(), CommandError> {
-        self.world.arm.as_mut().ok_or(CommandError::NoArm)?.set_targets(joints_rad)
+    fn move_arm(&mut self, joints_rad: [f64; 6], duration_s: f64) -> Result<(), CommandError> {
+        let now = self.world.time_s;
+        self.world.arm.as_mut().ok_or(CommandError::NoArm)?.servo(joints_rad, duration_s, now)
+    }
+
+    fn set_suction(&mut self, on: bool) {
+        let w = &mut *self.world;
+        w.suction.set_vacuum(&mut w.phys, &w.frames, on);
     }
 
     fn observe_arm(&self) -> Result<ArmObservation, CommandError> {
@@ -108,6 +114,12 @@ impl World {
     /// What the port's [`ArmIo::observe_arm`] reads: the arm's encoders and the time.
     pub fn observe_arm(&self) -> Result<ArmObservation, CommandError> {
         let arm = self.arm.as_ref().ok_or(CommandError::NoArm)?;
-        Ok(ArmObservation { time_s: self.time_s, joints_rad: arm.joint_positions(&self.phys) })
+        Ok(ArmObservation {
+            time_s: self.time_s,
+            joints_rad: arm.joint_positions(&self.phys),
+            belt_counts: self.belt.encoder_counts(),
+            vacuum_on: self.suction.vacuum_on,
+            cup_sealed: self.suction.all_sealed(),
+        })
     }
 }

@@ -39,7 +39,7 @@ pub struct SealState {
     /// Vacuum commanded on.
     pub vacuum_on: bool,
     /// Sealed fraction of each nozzle's cup, 0–1 (nozzles counter-clockwise from (+x, +y) in the
-    /// head frame).
+    /// head frame; a single-cup tool's cup is the first, the others stay 0).
     pub fractions: [f64; NOZZLES],
     /// The frame the head holds.
     pub holding: Option<FrameId>,
@@ -58,6 +58,8 @@ pub(crate) struct Carrier {
 pub(crate) struct SuctionHead {
     /// Nozzle centres in the head frame (TCP at the origin, tip plane z = 0), m.
     nozzles: [Vector2<f64>; NOZZLES],
+    /// How many of `nozzles` the head has: 4, or 1 for a single suction cup at the TCP.
+    active: usize,
     radius_m: f64,
     dp_pa: f64,
     safety: f64,
@@ -88,6 +90,7 @@ impl SuctionHead {
             .collect();
         SuctionHead {
             nozzles: [Vector2::new(l + h, h), Vector2::new(l - h, h), Vector2::new(l - h, -h), Vector2::new(l + h, -h)],
+            active: NOZZLES,
             radius_m: s.nozzle_radius_mm * 1e-3,
             dp_pa: s.vacuum_kpa * 1e3,
             safety: s.safety_factor,
@@ -100,6 +103,16 @@ impl SuctionHead {
             drops: 0,
             broken: false,
         }
+    }
+
+    /// A single suction cup of `cup_radius_mm` at the TCP (the UR5's tool), with `s`'s vacuum
+    /// and safety factor.
+    pub(crate) fn single_cup(s: &scenario::Suction, cup_radius_mm: f64) -> SuctionHead {
+        let mut head = SuctionHead::new(s);
+        head.nozzles[0] = Vector2::zeros();
+        head.active = 1;
+        head.radius_m = cup_radius_mm * 1e-3;
+        head
     }
 
     /// Turn the vacuum on or off; off releases a held part.
@@ -129,6 +142,11 @@ impl SuctionHead {
     /// The per-nozzle vacuum switches.
     pub(crate) fn switches(&self) -> [bool; NOZZLES] {
         self.fractions.map(|f| self.vacuum_on && f >= SWITCH_FRACTION)
+    }
+
+    /// Every cup of the head has sealed (its vacuum switch is closed).
+    pub(crate) fn all_sealed(&self) -> bool {
+        self.switches()[..self.active].iter().all(|s| *s)
     }
 
     /// The truth about the seal.
@@ -198,7 +216,7 @@ impl SuctionHead {
         let dir = Vector::new(down.x as Real, down.y as Real, down.z as Real);
         let mut fractions = [0.0; NOZZLES];
         let mut pts = Vec::new();
-        for (k, n) in self.nozzles.iter().enumerate() {
+        for (k, n) in self.nozzles[..self.active].iter().enumerate() {
             let mut hits = 0;
             for s in &self.samples {
                 let p = n + s * self.radius_m;

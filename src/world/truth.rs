@@ -24,6 +24,8 @@ pub struct FrameTruth {
     /// Its pose relative to the place fixture's frame (top-face centre), when it lies free on the
     /// fixture: what the placement is scored on.
     pub placed: Option<Isometry3<f64>>,
+    /// The UR5 cell's bin (the part type's index) it lies in, when it lies free in one.
+    pub in_bin: Option<usize>,
 }
 
 /// The truth about one pallet.
@@ -112,7 +114,9 @@ pub(super) fn collect(w: &World) -> Truth {
             let rel = fixture.inverse() * pose;
             let t = rel.translation.vector;
             let on = !held && t.z.abs() < PLACED_HEIGHT_TOL_M && t.x.abs() < fl && t.y.abs() < fw;
-            FrameTruth { id: FrameId(i), model: f.model, pose, held, placed: on.then_some(rel) }
+            let centre = pose * nalgebra::Point3::from(f.com_local);
+            let in_bin = if held { None } else { w.bins.iter().position(|b| b.contains(&centre)) };
+            FrameTruth { id: FrameId(i), model: f.model, pose, held, placed: on.then_some(rel), in_bin }
         })
         .collect();
     let clamped: Vec<usize> = w.stations.iter().filter_map(|s| s.clamped_pallet()).collect();

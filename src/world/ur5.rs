@@ -4,6 +4,8 @@
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use rapier3d::prelude::*;
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
 use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
 
 use super::gantry::HeadMotion;
@@ -28,16 +30,25 @@ pub(crate) struct Ur5Arm {
     joints: [MultibodyJointHandle; 6],
     limits: [[f64; 2]; 6],
     targets: [f64; 6],
+    /// The servo ramp: the motors' setpoints move from `from` to `targets` over `ramp_s` from
+    /// `ramp_start_s` (a robot controller's interpolation between its setpoints).
+    from: [f64; 6],
+    ramp_start_s: f64,
+    ramp_s: f64,
     /// The targets changed since the motors were last written (the arm must wake).
     moved: bool,
+    /// The tool's length along tool0's z to the suction cup's lip, m.
+    tool_length_m: f64,
     /// tool0's velocity and acceleration at the last step, cell frame.
     tool0_vel: Vector3<f64>,
     tool0_accel: Vector3<f64>,
 }
 
 impl Ur5Arm {
-    /// Load the URDF and mount the arm's base at the scenario's pose, joints at 0 and held there.
-    pub(crate) fn mount(phys: &mut PhysicsWorld, u: &scenario::Ur5) -> Result<Ur5Arm, WorldError> {
+    /// Load the URDF and mount the arm's base at the scenario's pose, joints at 0 and held there;
+    /// with `ur5.link_error_mm`, every joint origin's offsets are moved by a draw from `geometry`
+    /// within ± that (the true arm, which differs from its data sheet).
+    pub(crate) fn mount(phys: &mut PhysicsWorld, u: &scenario::Ur5, geometry: &mut ChaCha8Rng) -> Result<Ur5Arm, WorldError> {
         let err = |reason: String| WorldError::Urdf { reason };
         let base = Isometry3::from_parts(
             Translation3::new(u.base_mm[0] * 1e-3, u.base_mm[1] * 1e-3, u.base_mm[2] * 1e-3),
@@ -49,7 +60,16 @@ impl Ur5Arm {
             shift: to_pose(&base),
             ..UrdfLoaderOptions::default()
         };
-        let (robot, urdf) = UrdfRobot::from_str(UR5_URDF, options, std::path::Path::new(".")).map_err(|e| err(e.to_string()))?;
+        let mut urdf = urdf_rs::read_from_string(UR5_URDF).map_err(|e| err(e.to_string()))?;
+        let e = u.link_error_mm * 1e-3;
+        if e > 0.0 {
+            for j in urdf.joints.iter_mut() {
+                for c in j.origin.xyz.iter_mut().filter(|c| **c != 0.0) {
+                    *c += geometry.random_range(-e..=e);
+                }
+            }
+        }
+        let robot = UrdfRobot::from_robot(&urdf, options, std::path::Path::new("."));
         let limits: Vec<[f64; 2]> = urdf.joints.iter().filter(|j| j.joint_type != urdf_rs::JointType::Fixed).map(|j| [j.limit.lower, j.limit.upper]).collect();
         let handles = robot.insert_using_multibody_joints(&mut phys.bodies, &mut phys.colliders, &mut phys.multibody_joints, UrdfMultibodyOptions::DISABLE_SELF_CONTACTS);
         let moving: Vec<MultibodyJointHandle> = handles.joints.iter().take(6).filter_map(|j| j.joint).collect();
@@ -58,13 +78,35 @@ impl Ur5Arm {
         };
         let links: Vec<RigidBodyHandle> = handles.links.iter().map(|l| l.body).collect();
         let tool0 = *links.last().ok_or_else(|| err("the URDF has no links".into()))?;
-        let mut arm = Ur5Arm { links, tool0, joints, limits, targets: [0.0; 6], moved: true, tool0_vel: Vector3::zeros(), tool0_accel: Vector3::zeros() };
-        arm.drive(phys);
+        let mut arm = Ur5Arm {
+            links,
+            tool0,
+            joints,
+            limits,
+            targets: [0.0; 6],
+            from: [0.0; 6],
+            ramp_start_s: 0.0,
+            ramp_s: 0.0,
+            moved: true,
+            tool_length_m: u.tool_length_mm * 1e-3,
+            tool0_vel: Vector3::zeros(),
+            tool0_accel: Vector3::zeros(),
+        };
+        arm.drive(phys, 0.0);
         Ok(arm)
     }
 
-    /// Set the joint position targets (checked against the URDF's limits).
+    /// Set the joint position targets (checked against the URDF's limits), reached at once.
     pub(crate) fn set_targets(&mut self, q: [f64; 6]) -> Result<(), CommandError> {
+        self.servo(q, 0.0, 0.0)
+    }
+
+    /// Move the motors' setpoints from where they are at `now_s` to `q` linearly over
+    /// `duration_s` (0: at once), as a robot controller's servo command does.
+    pub(crate) fn servo(&mut self, q: [f64; 6], duration_s: f64, now_s: f64) -> Result<(), CommandError> {
+        if !(duration_s.is_finite() && duration_s >= 0.0) {
+            return Err(CommandError::NonFinite { what: "UR5 servo duration" });
+        }
         for (i, (&v, [lo, hi])) in q.iter().zip(self.limits).enumerate() {
             if !v.is_finite() {
                 return Err(CommandError::NonFinite { what: "UR5 joint target" });
@@ -73,24 +115,39 @@ impl Ur5Arm {
                 return Err(CommandError::JointOutOfRange { joint: i + 1, target_deg: v.to_degrees(), min_deg: lo.to_degrees(), max_deg: hi.to_degrees() });
             }
         }
+        self.from = self.setpoint(now_s).0;
         self.targets = q;
+        self.ramp_start_s = now_s;
+        self.ramp_s = duration_s;
         self.moved = true;
         Ok(())
     }
 
-    /// Write the targets into the joints' position motors (waking the arm if they changed).
-    pub(crate) fn drive(&mut self, phys: &mut PhysicsWorld) {
-        if !std::mem::take(&mut self.moved) {
+    /// The motors' setpoints (rad) and their rates (rad/s) at `t`.
+    fn setpoint(&self, t: f64) -> ([f64; 6], [f64; 6]) {
+        if self.ramp_s <= 0.0 || t >= self.ramp_start_s + self.ramp_s {
+            return (self.targets, [0.0; 6]);
+        }
+        let f = ((t - self.ramp_start_s) / self.ramp_s).clamp(0.0, 1.0);
+        (std::array::from_fn(|j| self.from[j] + (self.targets[j] - self.from[j]) * f), std::array::from_fn(|j| (self.targets[j] - self.from[j]) / self.ramp_s))
+    }
+
+    /// Write the setpoints at `t` (the step about to be taken) into the joints' position motors,
+    /// with their rates as the motors' velocity targets (waking the arm when they move).
+    pub(crate) fn drive(&mut self, phys: &mut PhysicsWorld, t: f64) {
+        let ramping = self.ramp_s > 0.0 && t <= self.ramp_start_s + self.ramp_s + DT_S;
+        if !std::mem::take(&mut self.moved) && !ramping {
             return;
         }
         for h in &self.links {
             phys.wake_up(*h, true);
         }
-        for (h, &t) in self.joints.iter().zip(&self.targets) {
+        let (q, v) = self.setpoint(t);
+        for (k, h) in self.joints.iter().enumerate() {
             if let Some((mb, id)) = phys.multibody_joints.get_mut(*h)
                 && let Some(link) = mb.link_mut(id)
             {
-                link.joint.data.set_motor_position(JointAxis::AngX, t as Real, MOTOR_STIFFNESS, MOTOR_DAMPING);
+                link.joint.data.set_motor(JointAxis::AngX, q[k] as Real, v[k] as Real, MOTOR_STIFFNESS, MOTOR_DAMPING);
             }
         }
     }
@@ -116,7 +173,7 @@ impl Ur5Arm {
         mb.generalized_velocity_mut().fill(0.0);
         mb.forward_kinematics(&phys.bodies, true);
         mb.update_rigid_bodies(&mut phys.bodies, false);
-        self.drive(phys);
+        self.drive(phys, 0.0);
         Ok(())
     }
 
@@ -128,10 +185,11 @@ impl Ur5Arm {
         self.tool0_vel = v;
     }
 
-    /// The suction head on tool0: its cups face along tool0's +z, so the head frame (cups along
-    /// −z) is tool0 turned by π about x. Rotation rates are not modelled in its load.
+    /// The suction head on tool0: its cups' lips `ur5.tool_length_mm` out along tool0's +z,
+    /// facing along it, so the head frame (cups along −z) is tool0 moved out by the tool's length
+    /// and turned by π about x. Rotation rates are not modelled in its load.
     pub(crate) fn carrier(&self, phys: &PhysicsWorld) -> Carrier {
-        let pose = self.tool0_pose(phys) * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI);
+        let pose = self.tool0_pose(phys) * Translation3::new(0.0, 0.0, self.tool_length_m) * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI);
         Carrier { body: self.tool0, motion: HeadMotion { pose, accel: self.tool0_accel, omega: 0.0, alpha: 0.0 } }
     }
 

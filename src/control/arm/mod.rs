@@ -15,7 +15,7 @@ pub mod trajectory;
 
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
-use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 /// One row of a DH table.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -105,12 +105,14 @@ pub struct IkSolution {
 pub struct ArmModel {
     dh: [DhRow; 6],
     limits_rad: [[f64; 2]; 6],
+    /// Each row's twist as a rotation about x.
+    twists: [UnitQuaternion<f64>; 6],
 }
 
 impl ArmModel {
     /// The UR5 of the data sheet.
     pub fn ur5() -> ArmModel {
-        ArmModel { dh: UR5_DH, limits_rad: UR5_LIMITS_RAD }
+        ArmModel::new(UR5_DH, UR5_LIMITS_RAD).expect("the UR5's table has the UR form")
     }
 
     /// A model of the UR family from its DH table and joint limits (rad); refused unless the table
@@ -140,7 +142,8 @@ impl ArmModel {
                 return Err(KinematicsError::BadLimits { joint: j + 1, min_deg: lo.to_degrees(), max_deg: hi.to_degrees() });
             }
         }
-        Ok(ArmModel { dh, limits_rad })
+        let twists = dh.map(|r| UnitQuaternion::from_axis_angle(&Vector3::x_axis(), r.alpha_rad));
+        Ok(ArmModel { dh, limits_rad, twists })
     }
 
     /// The same model with other joint limits (rad).
@@ -162,9 +165,9 @@ impl ArmModel {
     pub fn link(&self, i: usize, theta: f64) -> Isometry3<f64> {
         let r = &self.dh[i];
         let (s, c) = theta.sin_cos();
-        let (sa, ca) = r.alpha_rad.sin_cos();
-        let m = Matrix3::new(c, -s * ca, s * sa, s, c * ca, -c * sa, 0.0, sa, ca);
-        Isometry3::from_parts(Translation3::new(r.a_m * c, r.a_m * s, r.d_m), UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(m)))
+        let (sh, ch) = (theta / 2.0).sin_cos();
+        let rz = UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(ch, 0.0, 0.0, sh));
+        Isometry3::from_parts(Translation3::new(r.a_m * c, r.a_m * s, r.d_m), rz * self.twists[i])
     }
 
     /// Every DH frame's pose in the base frame: frames 1 to 6 (frame 6 is `tool0`).
