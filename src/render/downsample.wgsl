@@ -14,11 +14,12 @@ fn vs_fullscreen(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> 
 @fragment
 fn fs_downsample(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
     let base = vec2<i32>(pos.xy) * FACTOR;
-    var sum = 0.0;
+    // Every channel of a colour target; a grey target keeps only red.
+    var sum = vec3<f32>(0.0);
     for (var j = 0; j < FACTOR; j++) {
         for (var i = 0; i < FACTOR; i++) {
-            sum += textureLoad(scene, base + vec2<i32>(i, j), 0).r;
+            sum += textureLoad(scene, base + vec2<i32>(i, j), 0).xyz;
         }
     }
-    return vec4<f32>(sum / f32(FACTOR * FACTOR), 0.0, 0.0, 1.0);
+    return vec4<f32>(sum / f32(FACTOR * FACTOR), 1.0);
 }

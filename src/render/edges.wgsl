@@ -115,8 +115,9 @@ fn fs_edge(f: EdgeOut) -> @location(0) vec4<f32> {
     let px = vec2<i32>(floor(f.clip.xy));
     let step = select(vec2<i32>(0, 1), vec2<i32>(1, 0), steep);
     let last = vec2<i32>(textureDimensions(scene)) - vec2<i32>(1, 1);
-    let lo = textureLoad(scene, clamp(px - step, vec2<i32>(0, 0), last), 0).r;
-    let hi = textureLoad(scene, clamp(px + step, vec2<i32>(0, 0), last), 0).r;
+    // Every channel of a colour target; a grey target keeps only red.
+    let lo = textureLoad(scene, clamp(px - step, vec2<i32>(0, 0), last), 0);
+    let hi = textureLoad(scene, clamp(px + step, vec2<i32>(0, 0), last), 0);
     let c = clamp(d + 0.5, 0.0, 1.0);
-    return vec4<f32>(c * lo + (1.0 - c) * hi, 0.0, 0.0, 1.0);
+    return vec4<f32>((c * lo + (1.0 - c) * hi).xyz, 1.0);
 }

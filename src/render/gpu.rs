@@ -5,13 +5,13 @@ use std::borrow::Cow;
 use std::sync::{Arc, Mutex, RwLock, mpsc};
 
 use bytemuck::{Pod, Zeroable};
-use image::{GrayImage, ImageBuffer, Luma};
+use image::{GrayImage, ImageBuffer, Luma, RgbImage};
 use rand::Rng;
 
 use super::camera::Camera;
 use super::mesh::{Mesh, Vertex};
 use super::sensor::{self, Sensor};
-use super::{RenderError, Scene};
+use super::{ColorScene, RenderError, RingLight, Scene};
 use crate::scenario::RenderSettings;
 
 /// Near and far clipping distances along the optical axis, m.
@@ -20,7 +20,10 @@ const FAR_M: f64 = 100.0;
 /// Environment variable that pins the backend: `gl` or `vulkan`.
 pub const BACKEND_ENV: &str = "CELLTWIN_BACKEND";
 
-const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R8Unorm;
+/// The monochrome (and IR) image's render target.
+const GREY_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R8Unorm;
+/// The colour image's render target (alpha unused).
+const RGB_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 /// The depth map's render target: the f32 bits of z, as GLES cannot render to R32Float.
 const DEPTH_COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
@@ -100,7 +103,8 @@ struct ViewUniform {
 #[derive(Debug, Clone, Copy, Pod, Zeroable)]
 struct InstanceRaw {
     camera_from_model: [[f32; 4]; 4],
-    albedo: f32,
+    /// Grey albedo (monochrome and IR) in x; red, green, blue albedo in x, y, z for colour.
+    albedo: [f32; 4],
 }
 
 /// The uploaded meshes; the slots of released meshes are reused.
@@ -165,10 +169,12 @@ struct EdgeVertex {
     corner: f32,
 }
 
-/// Render targets, and the buffer they are read back through, for one output resolution.
+/// Render targets, and the buffer they are read back through, for one output resolution and
+/// image format.
 struct Targets {
     width: u32,
     height: u32,
+    format: wgpu::TextureFormat,
     /// The scene is drawn here (supersampled size, MSAA samples).
     scene_view: wgpu::TextureView,
     scene_depth_view: wgpu::TextureView,
@@ -200,10 +206,46 @@ struct FrameResources {
     instance_buffer: wgpu::Buffer,
     instance_capacity: usize,
     instance_data: Vec<InstanceRaw>,
+    /// The mesh of each instance in `instance_data`.
+    instance_meshes: Vec<MeshId>,
     /// Instance indices nearest first (by the camera-frame depth of their origin), so that the
     /// depth test rejects what lies behind before it is shaded.
     draw_order: Vec<usize>,
     targets: Vec<Targets>,
+}
+
+/// The passes that follow the scene pass for one target format, as the anti-aliasing setting
+/// needs them: analytic edges, or the supersampling resolve.
+struct PostPasses {
+    edges: Option<(wgpu::RenderPipeline, wgpu::BindGroupLayout)>,
+    downsample: Option<(wgpu::RenderPipeline, wgpu::BindGroupLayout)>,
+}
+
+/// What a frame's pixels are: which scene pass draws them, into which target format.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Shading {
+    /// One grey level (the instances' grey albedo under the ring light).
+    Grey,
+    /// Red, green, blue (the instances' colour albedo under the ring light).
+    Rgb,
+}
+
+/// Bytes per pixel of a readable target format.
+fn bytes_per_pixel(format: wgpu::TextureFormat) -> u32 {
+    if format == GREY_FORMAT { 1 } else { 4 }
+}
+
+/// The channels a pass writes into a target of `format`.
+fn write_mask(format: wgpu::TextureFormat) -> wgpu::ColorWrites {
+    if format == GREY_FORMAT { wgpu::ColorWrites::RED } else { wgpu::ColorWrites::ALL }
+}
+
+/// One drawn instance, whatever the scene type: its mesh, pose and albedo (grey in the first
+/// component, or red, green, blue).
+struct Drawn<'a> {
+    mesh: MeshId,
+    pose_world_from_model: &'a nalgebra::Isometry3<f64>,
+    albedo: [f64; 3],
 }
 
 /// The offscreen renderer. Build it once; upload meshes once; render many frames, from any
@@ -214,10 +256,13 @@ pub struct Renderer {
     queue: wgpu::Queue,
     adapter: wgpu::AdapterInfo,
     antialiasing: Antialiasing,
+    /// The scene passes: grey (monochrome cameras) and colour.
     shade_pipeline: wgpu::RenderPipeline,
+    color_pipeline: wgpu::RenderPipeline,
     depth_pipeline: wgpu::RenderPipeline,
-    downsample: Option<(wgpu::RenderPipeline, wgpu::BindGroupLayout)>,
-    edge_pipeline: Option<(wgpu::RenderPipeline, wgpu::BindGroupLayout)>,
+    /// The passes after the scene pass, for grey and for colour targets.
+    grey_post: PostPasses,
+    rgb_post: PostPasses,
     meshes: RwLock<MeshTable>,
     frame: Mutex<FrameResources>,
 }
@@ -312,7 +357,7 @@ impl Renderer {
             immediate_size: 0,
         });
         let vertex_attributes = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3];
-        let instance_attributes = wgpu::vertex_attr_array![2 => Float32x4, 3 => Float32x4, 4 => Float32x4, 5 => Float32x4, 6 => Float32];
+        let instance_attributes = wgpu::vertex_attr_array![2 => Float32x4, 3 => Float32x4, 4 => Float32x4, 5 => Float32x4, 6 => Float32x4];
         let buffers = [
             Some(wgpu::VertexBufferLayout { array_stride: size_of::<Vertex>() as u64, step_mode: wgpu::VertexStepMode::Vertex, attributes: &vertex_attributes }),
             Some(wgpu::VertexBufferLayout { array_stride: size_of::<InstanceRaw>() as u64, step_mode: wgpu::VertexStepMode::Instance, attributes: &instance_attributes }),
@@ -335,16 +380,20 @@ impl Renderer {
                     module: &shader,
                     entry_point: Some(entry),
                     compilation_options: Default::default(),
-                    targets: &[Some(wgpu::ColorTargetState { format, blend: None, write_mask: wgpu::ColorWrites::RED })],
+                    targets: &[Some(wgpu::ColorTargetState { format, blend: None, write_mask: write_mask(format) })],
                 }),
                 multiview_mask: None,
                 cache: None,
             })
         };
-        let shade_pipeline = scene_pipeline("shade", "fs_shade", COLOR_FORMAT, antialiasing.msaa);
+        let shade_pipeline = scene_pipeline("shade", "fs_shade", GREY_FORMAT, antialiasing.msaa);
+        let color_pipeline = scene_pipeline("shade colour", "fs_shade_rgb", RGB_FORMAT, antialiasing.msaa);
         let depth_pipeline = scene_pipeline("depth", "fs_depth", DEPTH_COLOR_FORMAT, 1);
-        let downsample = (antialiasing.supersample > 1).then(|| Self::downsample_pipeline(&device, antialiasing));
-        let edge_pipeline = antialiasing.analytic_edges.then(|| Self::edge_pipeline(&device, &view_layout));
+        let post = |format| PostPasses {
+            edges: antialiasing.analytic_edges.then(|| Self::edge_pipeline(&device, &view_layout, format)),
+            downsample: (antialiasing.supersample > 1).then(|| Self::downsample_pipeline(&device, antialiasing, format)),
+        };
+        let (grey_post, rgb_post) = (post(GREY_FORMAT), post(RGB_FORMAT));
         let view_buffer = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("view"),
             size: size_of::<ViewUniform>() as u64,
@@ -362,13 +411,26 @@ impl Renderer {
             instance_buffer: Self::instance_buffer(&device, 0),
             instance_capacity: 0,
             instance_data: Vec::new(),
+            instance_meshes: Vec::new(),
             draw_order: Vec::new(),
             targets: Vec::new(),
         };
-        Renderer { device, queue, adapter, antialiasing, shade_pipeline, depth_pipeline, downsample, edge_pipeline, meshes: RwLock::new(MeshTable::default()), frame: Mutex::new(frame) }
+        Renderer {
+            device,
+            queue,
+            adapter,
+            antialiasing,
+            shade_pipeline,
+            color_pipeline,
+            depth_pipeline,
+            grey_post,
+            rgb_post,
+            meshes: RwLock::new(MeshTable::default()),
+            frame: Mutex::new(frame),
+        }
     }
 
-    fn edge_pipeline(device: &wgpu::Device, view_layout: &wgpu::BindGroupLayout) -> (wgpu::RenderPipeline, wgpu::BindGroupLayout) {
+    fn edge_pipeline(device: &wgpu::Device, view_layout: &wgpu::BindGroupLayout, format: wgpu::TextureFormat) -> (wgpu::RenderPipeline, wgpu::BindGroupLayout) {
         let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("edges.wgsl"),
             source: wgpu::ShaderSource::Wgsl(Cow::Borrowed(include_str!("edges.wgsl"))),
@@ -380,7 +442,7 @@ impl Renderer {
             immediate_size: 0,
         });
         let edge_attributes = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 7 => Float32];
-        let instance_attributes = wgpu::vertex_attr_array![2 => Float32x4, 3 => Float32x4, 4 => Float32x4, 5 => Float32x4, 6 => Float32];
+        let instance_attributes = wgpu::vertex_attr_array![2 => Float32x4, 3 => Float32x4, 4 => Float32x4, 5 => Float32x4, 6 => Float32x4];
         let buffers = [
             Some(wgpu::VertexBufferLayout { array_stride: size_of::<EdgeVertex>() as u64, step_mode: wgpu::VertexStepMode::Vertex, attributes: &edge_attributes }),
             Some(wgpu::VertexBufferLayout { array_stride: size_of::<InstanceRaw>() as u64, step_mode: wgpu::VertexStepMode::Instance, attributes: &instance_attributes }),
@@ -402,7 +464,7 @@ impl Renderer {
                 module: &shader,
                 entry_point: Some("fs_edge"),
                 compilation_options: Default::default(),
-                targets: &[Some(wgpu::ColorTargetState { format: COLOR_FORMAT, blend: None, write_mask: wgpu::ColorWrites::RED })],
+                targets: &[Some(wgpu::ColorTargetState { format, blend: None, write_mask: write_mask(format) })],
             }),
             multiview_mask: None,
             cache: None,
@@ -410,7 +472,7 @@ impl Renderer {
         (pipeline, scene_layout)
     }
 
-    fn downsample_pipeline(device: &wgpu::Device, aa: Antialiasing) -> (wgpu::RenderPipeline, wgpu::BindGroupLayout) {
+    fn downsample_pipeline(device: &wgpu::Device, aa: Antialiasing, format: wgpu::TextureFormat) -> (wgpu::RenderPipeline, wgpu::BindGroupLayout) {
         let source = include_str!("downsample.wgsl").replace("{FACTOR}", &aa.supersample.to_string());
         let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some("downsample.wgsl"), source: wgpu::ShaderSource::Wgsl(Cow::Owned(source)) });
         let bind_layout = texture_input_layout(device, "downsample");
@@ -430,7 +492,7 @@ impl Renderer {
                 module: &shader,
                 entry_point: Some("fs_downsample"),
                 compilation_options: Default::default(),
-                targets: &[Some(wgpu::ColorTargetState { format: COLOR_FORMAT, blend: None, write_mask: wgpu::ColorWrites::RED })],
+                targets: &[Some(wgpu::ColorTargetState { format, blend: None, write_mask: write_mask(format) })],
             }),
             multiview_mask: None,
             cache: None,
@@ -525,6 +587,44 @@ impl Renderer {
 
     /// The GPU part of [`Renderer::render`]: the ideal, noise-free image with `gain` applied.
     pub fn render_ideal(&self, scene: &Scene, camera: &Camera, gain: f64, with_depth: bool) -> Result<Frame, RenderError> {
+        let drawn = scene.instances.iter().map(|i| Drawn { mesh: i.mesh, pose_world_from_model: &i.pose_world_from_model, albedo: [i.albedo, 0.0, 0.0] });
+        let (bytes, depth) = self.draw(drawn, &scene.light, camera, gain, Shading::Grey, with_depth)?;
+        let k = &camera.intrinsics;
+        let image = GrayImage::from_raw(k.width, k.height, bytes).ok_or(RenderError::Device { message: "short image readback".into() })?;
+        Ok(Frame { image, depth })
+    }
+
+    /// Render `scene` in colour as `camera` sees it through `sensor`: the ideal pinhole image of
+    /// every instance's colour albedo under the scene's light (the same projection, light model and
+    /// anti-aliasing as [`Renderer::render`]), then the sensor model on each channel, red, green,
+    /// blue in turn, drawing from `rng`.
+    pub fn render_color(&self, scene: &ColorScene, camera: &Camera, sensor: &Sensor, rng: &mut impl Rng) -> Result<RgbImage, RenderError> {
+        let mut image = self.render_color_ideal(scene, camera, sensor.gain)?;
+        sensor::apply_rgb(&mut image, &camera.intrinsics, sensor, rng);
+        Ok(image)
+    }
+
+    /// The GPU part of [`Renderer::render_color`]: the ideal, noise-free colour image with `gain`
+    /// applied.
+    pub fn render_color_ideal(&self, scene: &ColorScene, camera: &Camera, gain: f64) -> Result<RgbImage, RenderError> {
+        let drawn = scene.instances.iter().map(|i| Drawn { mesh: i.mesh, pose_world_from_model: &i.pose_world_from_model, albedo: i.albedo_rgb });
+        let (rgba, _) = self.draw(drawn, &scene.light, camera, gain, Shading::Rgb, false)?;
+        let rgb: Vec<u8> = rgba.chunks_exact(4).flat_map(|p| [p[0], p[1], p[2]]).collect();
+        let k = &camera.intrinsics;
+        RgbImage::from_raw(k.width, k.height, rgb).ok_or(RenderError::Device { message: "short image readback".into() })
+    }
+
+    /// Draw the instances with `shading` and read the image back (its bytes, row by row without
+    /// padding), and the depth map with `with_depth`.
+    fn draw<'a>(
+        &self,
+        drawn: impl Iterator<Item = Drawn<'a>>,
+        light: &RingLight,
+        camera: &Camera,
+        gain: f64,
+        shading: Shading,
+        with_depth: bool,
+    ) -> Result<(Vec<u8>, Option<DepthImage>), RenderError> {
         let k = &camera.intrinsics;
         let (width, height) = (k.width, k.height);
         let max = self.device.limits().max_texture_dimension_2d;
@@ -532,25 +632,28 @@ impl Renderer {
         if width == 0 || height == 0 || width.saturating_mul(scale) > max || height.saturating_mul(scale) > max {
             return Err(RenderError::Resolution { width, height, supersample: scale, max });
         }
-        let uniform = view_uniform(scene, camera, gain)?;
+        let uniform = view_uniform(light, camera, gain)?;
         let camera_from_world = camera.pose_world_from_camera.inverse();
         let meshes = self.meshes.read().map_err(|_| poisoned())?;
         let mut guard = self.frame.lock().map_err(|_| poisoned())?;
         let res = &mut *guard;
         res.instance_data.clear();
-        for (i, inst) in scene.instances.iter().enumerate() {
+        res.instance_meshes.clear();
+        for (i, inst) in drawn.enumerate() {
             if meshes.get(inst.mesh).is_none() {
                 return Err(RenderError::UnknownMesh { instance: i });
             }
             let m = (camera_from_world * inst.pose_world_from_model).to_homogeneous();
-            if !m.iter().all(|v| v.is_finite()) || !inst.albedo.is_finite() {
+            if !m.iter().all(|v| v.is_finite()) || !inst.albedo.iter().all(|a| a.is_finite()) {
                 return Err(RenderError::NonFinite { instance: i });
             }
             let mut cols = [[0.0f32; 4]; 4];
             for (c, col) in cols.iter_mut().enumerate() {
                 *col = [0, 1, 2, 3].map(|r| m[(r, c)] as f32);
             }
-            res.instance_data.push(InstanceRaw { camera_from_model: cols, albedo: inst.albedo as f32 });
+            let [r, g, b] = inst.albedo.map(|a| a as f32);
+            res.instance_data.push(InstanceRaw { camera_from_model: cols, albedo: [r, g, b, 0.0] });
+            res.instance_meshes.push(inst.mesh);
         }
         res.draw_order.clear();
         res.draw_order.extend(0..res.instance_data.len());
@@ -560,10 +663,14 @@ impl Renderer {
             res.instance_capacity = res.instance_data.len().next_power_of_two();
             res.instance_buffer = Self::instance_buffer(&self.device, res.instance_capacity);
         }
-        let ti = match res.targets.iter().position(|t| t.width == width && t.height == height) {
+        let (format, post) = match shading {
+            Shading::Grey => (GREY_FORMAT, &self.grey_post),
+            Shading::Rgb => (RGB_FORMAT, &self.rgb_post),
+        };
+        let ti = match res.targets.iter().position(|t| t.width == width && t.height == height && t.format == format) {
             Some(i) => i,
             None => {
-                res.targets.push(self.targets(width, height));
+                res.targets.push(self.targets(width, height, format, post));
                 res.targets.len() - 1
             }
         };
@@ -577,8 +684,12 @@ impl Renderer {
         let t = &res.targets[ti];
         let mut encoder = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame") });
         let keep_depth = t.edges.is_some();
-        self.draw_scene(&mut encoder, res, &meshes, scene, &self.shade_pipeline, &t.scene_view, t.resolve_view.as_ref(), &t.scene_depth_view, keep_depth);
-        if let (Some((pipeline, _)), Some((bind_group, scene_texture, view))) = (&self.edge_pipeline, &t.edges) {
+        let scene_pipeline = match shading {
+            Shading::Grey => &self.shade_pipeline,
+            Shading::Rgb => &self.color_pipeline,
+        };
+        self.draw_scene(&mut encoder, res, &meshes, scene_pipeline, &t.scene_view, t.resolve_view.as_ref(), &t.scene_depth_view, keep_depth);
+        if let (Some((pipeline, _)), Some((bind_group, scene_texture, view))) = (&post.edges, &t.edges) {
             encoder.copy_texture_to_texture(
                 wgpu::TexelCopyTextureInfo { texture: scene_texture, mip_level: 0, origin: wgpu::Origin3d::ZERO, aspect: wgpu::TextureAspect::All },
                 wgpu::TexelCopyTextureInfo { texture: &t.output, mip_level: 0, origin: wgpu::Origin3d::ZERO, aspect: wgpu::TextureAspect::All },
@@ -606,14 +717,14 @@ impl Renderer {
             pass.set_bind_group(1, bind_group, &[]);
             let stride = size_of::<InstanceRaw>() as u64;
             for &i in &res.draw_order {
-                if let Some((edges, count)) = meshes.get(scene.instances[i].mesh).and_then(|m| m.edges.as_ref()) {
+                if let Some((edges, count)) = meshes.get(res.instance_meshes[i]).and_then(|m| m.edges.as_ref()) {
                     pass.set_vertex_buffer(0, edges.slice(..));
                     pass.set_vertex_buffer(1, res.instance_buffer.slice(i as u64 * stride..(i as u64 + 1) * stride));
                     pass.draw(0..*count, 0..1);
                 }
             }
         }
-        if let (Some((pipeline, _)), Some((bind_group, view))) = (&self.downsample, &t.downsample) {
+        if let (Some((pipeline, _)), Some((bind_group, view))) = (&post.downsample, &t.downsample) {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("downsample"),
                 color_attachments: &[Some(color_attachment(view, None))],
@@ -626,14 +737,14 @@ impl Renderer {
             pass.set_bind_group(0, bind_group, &[]);
             pass.draw(0..3, 0..1);
         }
-        copy_to_buffer(&mut encoder, &t.output, &t.readback, width, height, 1);
+        let bpp = bytes_per_pixel(format);
+        copy_to_buffer(&mut encoder, &t.output, &t.readback, width, height, bpp);
         if let (Some(d), true) = (&t.depth, with_depth) {
-            self.draw_scene(&mut encoder, res, &meshes, scene, &self.depth_pipeline, &d.color_view, None, &d.depth_view, false);
+            self.draw_scene(&mut encoder, res, &meshes, &self.depth_pipeline, &d.color_view, None, &d.depth_view, false);
             copy_to_buffer(&mut encoder, &d.color, &d.readback, width, height, 4);
         }
         let submission = self.queue.submit([encoder.finish()]);
-        let image_bytes = self.read_back(&t.readback, submission.clone(), width, height, 1)?;
-        let image = GrayImage::from_raw(width, height, image_bytes).ok_or(RenderError::Device { message: "short image readback".into() })?;
+        let image_bytes = self.read_back(&t.readback, submission.clone(), width, height, bpp)?;
         let depth = match (&t.depth, with_depth) {
             (Some(d), true) => {
                 let bytes = self.read_back(&d.readback, submission, width, height, 4)?;
@@ -642,7 +753,7 @@ impl Renderer {
             }
             _ => None,
         };
-        Ok(Frame { image, depth })
+        Ok((image_bytes, depth))
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -651,7 +762,6 @@ impl Renderer {
         encoder: &mut wgpu::CommandEncoder,
         res: &FrameResources,
         meshes: &MeshTable,
-        scene: &Scene,
         pipeline: &wgpu::RenderPipeline,
         color: &wgpu::TextureView,
         resolve: Option<&wgpu::TextureView>,
@@ -677,7 +787,7 @@ impl Renderer {
         pass.set_bind_group(0, &res.view_bind_group, &[]);
         let stride = size_of::<InstanceRaw>() as u64;
         for &i in &res.draw_order {
-            let Some(mesh) = meshes.get(scene.instances[i].mesh) else { continue };
+            let Some(mesh) = meshes.get(res.instance_meshes[i]) else { continue };
             pass.set_vertex_buffer(0, mesh.vertices.slice(..));
             pass.set_vertex_buffer(1, res.instance_buffer.slice(i as u64 * stride..(i as u64 + 1) * stride));
             pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
@@ -732,24 +842,24 @@ impl Renderer {
         })
     }
 
-    fn targets(&self, width: u32, height: u32) -> Targets {
+    fn targets(&self, width: u32, height: u32, format: wgpu::TextureFormat, post: &PostPasses) -> Targets {
         use wgpu::TextureUsages as U;
         let Antialiasing { msaa, supersample, analytic_edges } = self.antialiasing;
         let (sw, sh) = (width * supersample, height * supersample);
         // The single-sampled render is read back directly, or box-filtered down when supersampling,
         // or read by the edge pass and copied to the texture it draws into.
         let single_usage = if supersample > 1 || analytic_edges { U::RENDER_ATTACHMENT | U::TEXTURE_BINDING | U::COPY_SRC } else { U::RENDER_ATTACHMENT | U::COPY_SRC };
-        let scene = self.texture("scene", sw, sh, msaa, COLOR_FORMAT, if msaa > 1 { U::RENDER_ATTACHMENT } else { single_usage });
+        let scene = self.texture("scene", sw, sh, msaa, format, if msaa > 1 { U::RENDER_ATTACHMENT } else { single_usage });
         let scene_view = scene.create_view(&Default::default());
         let scene_depth_view = self.texture("scene depth", sw, sh, msaa, DEPTH_FORMAT, U::RENDER_ATTACHMENT).create_view(&Default::default());
         let (single, resolve_view) = if msaa > 1 {
-            let resolved = self.texture("resolve", sw, sh, 1, COLOR_FORMAT, single_usage);
+            let resolved = self.texture("resolve", sw, sh, 1, format, single_usage);
             let view = resolved.create_view(&Default::default());
             (resolved, Some(view))
         } else {
             (scene, None)
         };
-        let (output, downsample) = match &self.downsample {
+        let (output, downsample) = match &post.downsample {
             Some((_, layout)) => {
                 let input = single.create_view(&Default::default());
                 let bind_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
@@ -757,13 +867,13 @@ impl Renderer {
                     layout,
                     entries: &[wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(&input) }],
                 });
-                let output = self.texture("output", width, height, 1, COLOR_FORMAT, U::RENDER_ATTACHMENT | U::COPY_SRC);
+                let output = self.texture("output", width, height, 1, format, U::RENDER_ATTACHMENT | U::COPY_SRC);
                 let view = output.create_view(&Default::default());
                 (output, Some((bind_group, view)))
             }
             None => (single, None),
         };
-        let (output, edges) = match &self.edge_pipeline {
+        let (output, edges) = match &post.edges {
             Some((_, layout)) => {
                 let input = output.create_view(&Default::default());
                 let bind_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
@@ -771,13 +881,25 @@ impl Renderer {
                     layout,
                     entries: &[wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(&input) }],
                 });
-                let edged = self.texture("edges output", width, height, 1, COLOR_FORMAT, U::RENDER_ATTACHMENT | U::COPY_DST | U::COPY_SRC);
+                let edged = self.texture("edges output", width, height, 1, format, U::RENDER_ATTACHMENT | U::COPY_DST | U::COPY_SRC);
                 let view = edged.create_view(&Default::default());
                 (edged, Some((bind_group, output, view)))
             }
             None => (output, None),
         };
-        Targets { width, height, scene_view, scene_depth_view, resolve_view, downsample, output, readback: self.readback_buffer(width, height, 1), depth: None, edges }
+        Targets {
+            width,
+            height,
+            format,
+            scene_view,
+            scene_depth_view,
+            resolve_view,
+            downsample,
+            output,
+            readback: self.readback_buffer(width, height, bytes_per_pixel(format)),
+            depth: None,
+            edges,
+        }
     }
 
     fn depth_targets(&self, width: u32, height: u32) -> DepthTargets {
@@ -846,9 +968,8 @@ fn copy_to_buffer(encoder: &mut wgpu::CommandEncoder, texture: &wgpu::Texture, b
 /// The uniform block of one view: the camera's K, the clip range and the ring light in the
 /// camera frame, normalised so that intensity 1 lights a white surface facing the lens at the
 /// working distance to full scale.
-fn view_uniform(scene: &Scene, camera: &Camera, gain: f64) -> Result<ViewUniform, RenderError> {
+fn view_uniform(light: &RingLight, camera: &Camera, gain: f64) -> Result<ViewUniform, RenderError> {
     let k = &camera.intrinsics;
-    let light = &scene.light;
     let values = [k.fx, k.fy, k.cx, k.cy, gain, light.intensity, light.radius_m, light.ambient, light.working_distance_m];
     if !values.iter().all(|v| v.is_finite()) || k.fx <= 0.0 || k.fy <= 0.0 || light.working_distance_m <= 0.0 || light.radius_m < 0.0 {
         return Err(RenderError::BadView { problem: format!("intrinsics {k:?}, gain {gain}, light {light:?}") });

@@ -4,6 +4,9 @@
 //! draws a [`Scene`] (mesh instances at cell-frame poses, lit by a ring light around the lens)
 //! through a pinhole [`Camera`] whose matrix K is exactly the one [`Camera::project`] uses, then
 //! a [`Sensor`] model adds lens distortion, defocus and Gaussian noise from the caller's RNG.
+//! Monochrome frames ([`Renderer::render`]) shade each instance's grey albedo; colour frames
+//! ([`Renderer::render_color`]) shade a [`ColorScene`]'s red, green and blue albedo with the same
+//! camera, light and anti-aliasing, and the sensor model runs on each channel.
 //!
 //! Conventions: cell frame in metres, z up; camera frame OpenCV (x right, y down, z along the
 //! optical axis); pixel (0, 0) is the centre of the top-left pixel.
@@ -151,4 +154,39 @@ pub struct Scene {
     pub instances: Vec<Instance>,
     /// The ring light of the camera taking the picture.
     pub light: RingLight,
+}
+
+/// One object as a colour camera sees it: an uploaded mesh at a cell-frame pose with a diffuse
+/// albedo per channel.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ColorInstance {
+    /// The mesh.
+    pub mesh: MeshId,
+    /// Pose of the mesh's frame in the cell frame.
+    pub pose_world_from_model: Isometry3<f64>,
+    /// Diffuse reflectance of red, green and blue light, 0–1 each.
+    pub albedo_rgb: [f64; 3],
+}
+
+impl ColorInstance {
+    /// A grey object: `instance`'s albedo in every channel.
+    pub fn grey(instance: &Instance) -> ColorInstance {
+        ColorInstance { mesh: instance.mesh, pose_world_from_model: instance.pose_world_from_model, albedo_rgb: [instance.albedo; 3] }
+    }
+}
+
+/// What one colour camera frame shows: the instances in colour and the light.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ColorScene {
+    /// The objects.
+    pub instances: Vec<ColorInstance>,
+    /// The light on the scene (ambient, and a ring around the lens if any).
+    pub light: RingLight,
+}
+
+impl ColorScene {
+    /// The monochrome scene in grey: every instance's albedo in every channel.
+    pub fn grey(scene: &Scene) -> ColorScene {
+        ColorScene { instances: scene.instances.iter().map(ColorInstance::grey).collect(), light: scene.light }
+    }
 }

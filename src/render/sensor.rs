@@ -2,7 +2,7 @@
 //! defocus blur, Gaussian noise and quantisation to 8 bits. Every random draw comes from the
 //! caller's RNG.
 
-use image::GrayImage;
+use image::{GrayImage, RgbImage};
 use rand::Rng;
 
 use super::camera::Intrinsics;
@@ -65,6 +65,20 @@ pub fn apply(image: &mut GrayImage, intrinsics: &Intrinsics, sensor: &Sensor, rn
     }
     for (dst, v) in image.iter_mut().zip(&values) {
         *dst = v.round().clamp(0.0, 255.0) as u8;
+    }
+}
+
+/// Apply the sensor model to a colour image: [`apply`] on the red, then the green, then the blue
+/// channel, each with its own draws from `rng` (three sensor pixels per image pixel, as after
+/// demosaicing, without the mosaic's cross-talk).
+pub fn apply_rgb(image: &mut RgbImage, intrinsics: &Intrinsics, sensor: &Sensor, rng: &mut impl Rng) {
+    let (w, h) = image.dimensions();
+    for c in 0..3 {
+        let mut channel = GrayImage::from_fn(w, h, |x, y| image::Luma([image.get_pixel(x, y).0[c]]));
+        apply(&mut channel, intrinsics, sensor, rng);
+        for (p, v) in image.pixels_mut().zip(channel.iter()) {
+            p.0[c] = *v;
+        }
     }
 }
 

@@ -25,7 +25,8 @@ struct VertexIn {
     @location(3) m1: vec4<f32>,
     @location(4) m2: vec4<f32>,
     @location(5) m3: vec4<f32>,
-    @location(6) albedo: f32,
+    // grey albedo in x (monochrome cameras); red, green, blue albedo in x, y, z (colour)
+    @location(6) albedo: vec4<f32>,
 };
 
 struct VertexOut {
@@ -34,7 +35,7 @@ struct VertexOut {
     // Meshes have flat normals (one per face, unit length, rigidly moved): no interpolation and
     // no normalisation needed.
     @location(1) @interpolate(flat) n: vec3<f32>,
-    @location(2) @interpolate(flat) albedo: f32,
+    @location(2) @interpolate(flat) albedo: vec4<f32>,
 };
 
 @vertex
@@ -97,8 +98,16 @@ fn acos_fast(x: f32) -> f32 {
 @fragment
 fn fs_shade(f: VertexOut) -> @location(0) vec4<f32> {
     let irradiance = ring_irradiance(f.p, f.n, view.light.w);
-    let radiance = f.albedo * (view.light.x + view.light.y * irradiance) * view.light.z;
+    let radiance = f.albedo.x * (view.light.x + view.light.y * irradiance) * view.light.z;
     return vec4<f32>(radiance, 0.0, 0.0, 1.0);
+}
+
+// The colour pass: the same light on each channel's albedo.
+@fragment
+fn fs_shade_rgb(f: VertexOut) -> @location(0) vec4<f32> {
+    let irradiance = ring_irradiance(f.p, f.n, view.light.w);
+    let radiance = f.albedo.xyz * (view.light.x + view.light.y * irradiance) * view.light.z;
+    return vec4<f32>(radiance, 1.0);
 }
 
 // The depth map stores the bits of the f32 z (m) in an R32Uint target.

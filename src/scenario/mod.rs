@@ -250,11 +250,38 @@ pub struct Light {
     pub pallet_albedo: f64,
     /// Albedo of the belt and the background.
     pub belt_albedo: f64,
+    /// The frame's colour for colour cameras: red, green, blue albedo (0–1 each); grey
+    /// (`frame_albedo` in every channel) when absent.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub frame_rgb: Option<[f64; 3]>,
+    /// The pallet's colour; grey (`pallet_albedo`) when absent.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pallet_rgb: Option<[f64; 3]>,
+    /// The belt's colour; grey (`belt_albedo`) when absent.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub belt_rgb: Option<[f64; 3]>,
 }
 
 impl Default for Light {
     fn default() -> Self {
-        Light { ring_intensity: 1.0, ring_radius_mm: 37.0, ambient: 0.05, frame_albedo: 0.8, pallet_albedo: 0.3, belt_albedo: 0.12 }
+        Light { ring_intensity: 1.0, ring_radius_mm: 37.0, ambient: 0.05, frame_albedo: 0.8, pallet_albedo: 0.3, belt_albedo: 0.12, frame_rgb: None, pallet_rgb: None, belt_rgb: None }
+    }
+}
+
+impl Light {
+    /// The frame's red, green, blue albedo (`frame_rgb`, else grey).
+    pub fn frame_color(&self) -> [f64; 3] {
+        self.frame_rgb.unwrap_or([self.frame_albedo; 3])
+    }
+
+    /// The pallet's red, green, blue albedo (`pallet_rgb`, else grey).
+    pub fn pallet_color(&self) -> [f64; 3] {
+        self.pallet_rgb.unwrap_or([self.pallet_albedo; 3])
+    }
+
+    /// The belt's red, green, blue albedo (`belt_rgb`, else grey).
+    pub fn belt_color(&self) -> [f64; 3] {
+        self.belt_rgb.unwrap_or([self.belt_albedo; 3])
     }
 }
 
@@ -624,6 +651,11 @@ fn validate(src: &SourceText, s: &ScenarioFile) -> Result<(), InputError> {
     check_range(src, "light.frame_albedo", l.frame_albedo, 0.0, 1.0)?;
     check_range(src, "light.pallet_albedo", l.pallet_albedo, 0.0, 1.0)?;
     check_range(src, "light.belt_albedo", l.belt_albedo, 0.0, 1.0)?;
+    for (key, rgb) in [("light.frame_rgb", l.frame_rgb), ("light.pallet_rgb", l.pallet_rgb), ("light.belt_rgb", l.belt_rgb)] {
+        for (i, v) in rgb.iter().flatten().enumerate() {
+            check_range(src, &format!("{key}[{i}]"), *v, 0.0, 1.0)?;
+        }
+    }
     if ![1, 4].contains(&s.render.msaa) {
         return Err(src.invalid("render.msaa", format!("{} samples", s.render.msaa), "1 or 4"));
     }
@@ -714,6 +746,20 @@ mod tests {
             let m = FrameModel::load(&resolve_frame(name, Path::new(ASSETS_DIR))).unwrap();
             assert!(m.mass_kg() > 0.005 && m.mass_kg() < 0.05, "{name}: {} kg", m.mass_kg());
         }
+    }
+
+    #[test]
+    fn body_colours_default_to_their_grey_albedo_and_a_bad_one_names_its_line() {
+        let s = Scenario::default_embedded().unwrap();
+        let l = &s.spec.light;
+        assert_eq!((l.frame_color(), l.pallet_color(), l.belt_color()), ([0.8; 3], [0.3; 3], [0.12; 3]));
+        let text = format!("{DEFAULT_SCENARIO}\n[light]\nframe_rgb = [0.9, 0.1, 0.05]\n");
+        let s = Scenario::parse(Path::new("s.toml"), &text, Path::new(ASSETS_DIR)).unwrap();
+        assert_eq!((s.spec.light.frame_color(), s.spec.light.belt_color()), ([0.9, 0.1, 0.05], [0.12; 3]));
+        let bad = format!("{DEFAULT_SCENARIO}\n[light]\nbelt_rgb = [0.1, 1.5, 0.1]\n");
+        let e = Scenario::parse(Path::new("s.toml"), &bad, Path::new(ASSETS_DIR)).unwrap_err().to_string();
+        let line = bad.lines().position(|l| l.starts_with("belt_rgb")).unwrap() + 1;
+        assert!(e.starts_with(&format!("s.toml:{line}")) && e.contains("light.belt_rgb[1]") && e.contains("[0, 1]"), "{e}");
     }
 
     #[test]
