@@ -17,7 +17,7 @@ fn colored_scene(renderer: &Renderer, scenario: &Scenario) -> (ColorScene, Camer
     let pallet = renderer.upload(&Mesh::pallet(&scenario.spec.pallet).unwrap()).unwrap();
     let belt = renderer.upload(&Mesh::cuboid([0.6, 0.3, 0.01]).unwrap()).unwrap();
     let floor = (scenario.spec.pallet.size_mm[2] - scenario.spec.pallet.pocket_depth_mm) * 1e-3;
-    let at = |mesh, pose, albedo_rgb| ColorInstance { mesh, pose_world_from_model: pose, albedo_rgb };
+    let at = |mesh, pose, albedo_rgb: [f64; 3]| ColorInstance { mesh, pose_world_from_model: pose, albedo_rgb, albedo_ir: albedo_rgb[0] };
     let scene = ColorScene {
         instances: vec![
             at(belt, Isometry3::translation(0.0, 0.0, -0.01), [0.05, 0.2, 0.08]),
@@ -71,7 +71,7 @@ fn colour_noise_has_the_requested_sigma_in_each_channel_independently_and_follow
     let plate = renderer.upload(&Mesh::cuboid([1.0, 1.0, 0.01]).unwrap()).unwrap();
     // A plate filling the view under ambient light only: flat grey levels 100, 60, 140.
     let scene = ColorScene {
-        instances: vec![ColorInstance { mesh: plate, pose_world_from_model: Isometry3::translation(0.0, 0.0, -0.01), albedo_rgb: [100.0 / 255.0, 60.0 / 255.0, 140.0 / 255.0] }],
+        instances: vec![ColorInstance { mesh: plate, pose_world_from_model: Isometry3::translation(0.0, 0.0, -0.01), albedo_rgb: [100.0 / 255.0, 60.0 / 255.0, 140.0 / 255.0], albedo_ir: 0.5 }],
         light: RingLight { intensity: 0.0, radius_m: 0.0, ambient: 1.0, working_distance_m: 0.4 },
     };
     let intrinsics = Intrinsics { width: 256, height: 192, fx: 200.0, fy: 200.0, cx: 127.5, cy: 95.5, k1: 0.0, k2: 0.0 };

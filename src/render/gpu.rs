@@ -11,6 +11,7 @@ use rand::Rng;
 use super::camera::Camera;
 use super::mesh::{Mesh, Vertex};
 use super::sensor::{self, Sensor};
+use super::rgbd::{DotPattern, ProjectorAt};
 use super::{ColorScene, RenderError, RingLight, Scene};
 use crate::scenario::RenderSettings;
 
@@ -212,6 +213,10 @@ struct FrameResources {
     /// depth test rejects what lies behind before it is shaded.
     draw_order: Vec<usize>,
     targets: Vec<Targets>,
+    /// The infrared pass's projector uniform, and the bind group of each dot pattern used so far
+    /// (its texture with that uniform).
+    projector_buffer: wgpu::Buffer,
+    patterns: Vec<(DotPattern, wgpu::BindGroup)>,
 }
 
 /// The passes that follow the scene pass for one target format, as the anti-aliasing setting
@@ -222,12 +227,23 @@ struct PostPasses {
 }
 
 /// What a frame's pixels are: which scene pass draws them, into which target format.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Shading {
+#[derive(Debug, Clone, Copy)]
+enum Shading<'a> {
     /// One grey level (the instances' grey albedo under the ring light).
     Grey,
     /// Red, green, blue (the instances' colour albedo under the ring light).
     Rgb,
+    /// One grey level: the instances' (infrared) albedo under ambient light and a dot projector.
+    Ir(ProjectorAt<'a>),
+}
+
+/// The uniform block of the infrared pass (ir.wgsl's `ProjectorView`).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+struct ProjectorUniform {
+    rows: [[f32; 4]; 3],
+    centre: [f32; 4],
+    k: [f32; 4],
 }
 
 /// Bytes per pixel of a readable target format.
@@ -259,7 +275,11 @@ pub struct Renderer {
     /// The scene passes: grey (monochrome cameras) and colour.
     shade_pipeline: wgpu::RenderPipeline,
     color_pipeline: wgpu::RenderPipeline,
+    ir_pipeline: wgpu::RenderPipeline,
     depth_pipeline: wgpu::RenderPipeline,
+    /// The infrared pass's group 1: projector uniform, pattern texture, its sampler.
+    projector_layout: wgpu::BindGroupLayout,
+    pattern_sampler: wgpu::Sampler,
     /// The passes after the scene pass, for grey and for colour targets.
     grey_post: PostPasses,
     rgb_post: PostPasses,
@@ -356,17 +376,54 @@ impl Renderer {
             bind_group_layouts: &[Some(&view_layout)],
             immediate_size: 0,
         });
+        let ir_shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("shade.wgsl + ir.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(Cow::Borrowed(concat!(include_str!("shade.wgsl"), include_str!("ir.wgsl")))),
+        });
+        let projector_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("projector"),
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Uniform, has_dynamic_offset: false, min_binding_size: None },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry { binding: 2, visibility: wgpu::ShaderStages::FRAGMENT, ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering), count: None },
+            ],
+        });
+        let ir_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("infrared scene"),
+            bind_group_layouts: &[Some(&view_layout), Some(&projector_layout)],
+            immediate_size: 0,
+        });
+        let pattern_sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("dot pattern"),
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            ..Default::default()
+        });
         let vertex_attributes = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3];
         let instance_attributes = wgpu::vertex_attr_array![2 => Float32x4, 3 => Float32x4, 4 => Float32x4, 5 => Float32x4, 6 => Float32x4];
         let buffers = [
             Some(wgpu::VertexBufferLayout { array_stride: size_of::<Vertex>() as u64, step_mode: wgpu::VertexStepMode::Vertex, attributes: &vertex_attributes }),
             Some(wgpu::VertexBufferLayout { array_stride: size_of::<InstanceRaw>() as u64, step_mode: wgpu::VertexStepMode::Instance, attributes: &instance_attributes }),
         ];
-        let scene_pipeline = |label, entry, format, samples| {
+        let scene_pipeline = |label, module: &wgpu::ShaderModule, layout: &wgpu::PipelineLayout, entry, format, samples| {
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some(label),
-                layout: Some(&layout),
-                vertex: wgpu::VertexState { module: &shader, entry_point: Some("vs_scene"), compilation_options: Default::default(), buffers: &buffers },
+                layout: Some(layout),
+                vertex: wgpu::VertexState { module, entry_point: Some("vs_scene"), compilation_options: Default::default(), buffers: &buffers },
                 primitive: wgpu::PrimitiveState { cull_mode: Some(wgpu::Face::Back), front_face: wgpu::FrontFace::Ccw, ..Default::default() },
                 depth_stencil: Some(wgpu::DepthStencilState {
                     format: DEPTH_FORMAT,
@@ -377,7 +434,7 @@ impl Renderer {
                 }),
                 multisample: wgpu::MultisampleState { count: samples, ..Default::default() },
                 fragment: Some(wgpu::FragmentState {
-                    module: &shader,
+                    module,
                     entry_point: Some(entry),
                     compilation_options: Default::default(),
                     targets: &[Some(wgpu::ColorTargetState { format, blend: None, write_mask: write_mask(format) })],
@@ -386,9 +443,10 @@ impl Renderer {
                 cache: None,
             })
         };
-        let shade_pipeline = scene_pipeline("shade", "fs_shade", GREY_FORMAT, antialiasing.msaa);
-        let color_pipeline = scene_pipeline("shade colour", "fs_shade_rgb", RGB_FORMAT, antialiasing.msaa);
-        let depth_pipeline = scene_pipeline("depth", "fs_depth", DEPTH_COLOR_FORMAT, 1);
+        let shade_pipeline = scene_pipeline("shade", &shader, &layout, "fs_shade", GREY_FORMAT, antialiasing.msaa);
+        let color_pipeline = scene_pipeline("shade colour", &shader, &layout, "fs_shade_rgb", RGB_FORMAT, antialiasing.msaa);
+        let ir_pipeline = scene_pipeline("shade infrared", &ir_shader, &ir_layout, "fs_ir", GREY_FORMAT, antialiasing.msaa);
+        let depth_pipeline = scene_pipeline("depth", &shader, &layout, "fs_depth", DEPTH_COLOR_FORMAT, 1);
         let post = |format| PostPasses {
             edges: antialiasing.analytic_edges.then(|| Self::edge_pipeline(&device, &view_layout, format)),
             downsample: (antialiasing.supersample > 1).then(|| Self::downsample_pipeline(&device, antialiasing, format)),
@@ -405,7 +463,15 @@ impl Renderer {
             layout: &view_layout,
             entries: &[wgpu::BindGroupEntry { binding: 0, resource: view_buffer.as_entire_binding() }],
         });
+        let projector_buffer = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("projector"),
+            size: size_of::<ProjectorUniform>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
         let frame = FrameResources {
+            projector_buffer,
+            patterns: Vec::new(),
             view_buffer,
             view_bind_group,
             instance_buffer: Self::instance_buffer(&device, 0),
@@ -422,7 +488,10 @@ impl Renderer {
             antialiasing,
             shade_pipeline,
             color_pipeline,
+            ir_pipeline,
             depth_pipeline,
+            projector_layout,
+            pattern_sampler,
             grey_post,
             rgb_post,
             meshes: RwLock::new(MeshTable::default()),
@@ -614,6 +683,63 @@ impl Renderer {
         RgbImage::from_raw(k.width, k.height, rgb).ok_or(RenderError::Device { message: "short image readback".into() })
     }
 
+    /// Render `scene` in the near infrared as `camera` (an IR imager) sees it through `sensor`:
+    /// each instance's albedo (its infrared reflectance) under the scene light's ambient term and,
+    /// when there is one, the dots of `projector` (the ring light is not used), then the sensor
+    /// model, drawing from `rng`. Without a projector this is [`Renderer::render`] under ambient
+    /// light alone. With `with_depth`, a depth pass also produces the depth map.
+    pub fn render_ir(&self, scene: &Scene, camera: &Camera, projector: Option<ProjectorAt<'_>>, sensor: &Sensor, with_depth: bool, rng: &mut impl Rng) -> Result<Frame, RenderError> {
+        let ambient = RingLight { intensity: 0.0, ..scene.light };
+        let mut frame = match projector {
+            None => self.render_ideal(&Scene { instances: scene.instances.clone(), light: ambient }, camera, sensor.gain, with_depth)?,
+            Some(projector) => {
+                let drawn = scene.instances.iter().map(|i| Drawn { mesh: i.mesh, pose_world_from_model: &i.pose_world_from_model, albedo: [i.albedo, 0.0, 0.0] });
+                let (bytes, depth) = self.draw(drawn, &ambient, camera, sensor.gain, Shading::Ir(projector), with_depth)?;
+                let k = &camera.intrinsics;
+                let image = GrayImage::from_raw(k.width, k.height, bytes).ok_or(RenderError::Device { message: "short image readback".into() })?;
+                Frame { image, depth }
+            }
+        };
+        sensor::apply(&mut frame.image, &camera.intrinsics, sensor, rng);
+        Ok(frame)
+    }
+
+    /// The bind group of the infrared pass for `pattern`, its texture uploaded on first use.
+    fn pattern_bind_group(&self, res: &mut FrameResources, pattern: &DotPattern) -> Result<usize, RenderError> {
+        if let Some(i) = res.patterns.iter().position(|(p, _)| p == pattern) {
+            return Ok(i);
+        }
+        let texels = pattern.texels()?;
+        use wgpu::util::DeviceExt;
+        let texture = self.device.create_texture_with_data(
+            &self.queue,
+            &wgpu::TextureDescriptor {
+                label: Some("dot pattern"),
+                size: wgpu::Extent3d { width: pattern.width, height: pattern.height, depth_or_array_layers: 1 },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: GREY_FORMAT,
+                usage: wgpu::TextureUsages::TEXTURE_BINDING,
+                view_formats: &[],
+            },
+            wgpu::util::TextureDataOrder::LayerMajor,
+            &texels,
+        );
+        let view = texture.create_view(&Default::default());
+        let bind_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("projector"),
+            layout: &self.projector_layout,
+            entries: &[
+                wgpu::BindGroupEntry { binding: 0, resource: res.projector_buffer.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(&view) },
+                wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::Sampler(&self.pattern_sampler) },
+            ],
+        });
+        res.patterns.push((pattern.clone(), bind_group));
+        Ok(res.patterns.len() - 1)
+    }
+
     /// Draw the instances with `shading` and read the image back (its bytes, row by row without
     /// padding), and the depth map with `with_depth`.
     fn draw<'a>(
@@ -664,8 +790,17 @@ impl Renderer {
             res.instance_buffer = Self::instance_buffer(&self.device, res.instance_capacity);
         }
         let (format, post) = match shading {
-            Shading::Grey => (GREY_FORMAT, &self.grey_post),
+            Shading::Grey | Shading::Ir(_) => (GREY_FORMAT, &self.grey_post),
             Shading::Rgb => (RGB_FORMAT, &self.rgb_post),
+        };
+        let pattern = match shading {
+            Shading::Ir(at) => {
+                let index = self.pattern_bind_group(res, &at.projector.pattern)?;
+                let uniform = projector_uniform(&at, &camera_from_world)?;
+                self.queue.write_buffer(&res.projector_buffer, 0, bytemuck::bytes_of(&uniform));
+                Some(index)
+            }
+            _ => None,
         };
         let ti = match res.targets.iter().position(|t| t.width == width && t.height == height && t.format == format) {
             Some(i) => i,
@@ -684,11 +819,12 @@ impl Renderer {
         let t = &res.targets[ti];
         let mut encoder = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame") });
         let keep_depth = t.edges.is_some();
-        let scene_pipeline = match shading {
-            Shading::Grey => &self.shade_pipeline,
-            Shading::Rgb => &self.color_pipeline,
+        let (scene_pipeline, group1) = match (shading, pattern) {
+            (Shading::Ir(_), Some(i)) => (&self.ir_pipeline, Some(&res.patterns[i].1)),
+            (Shading::Rgb, _) => (&self.color_pipeline, None),
+            _ => (&self.shade_pipeline, None),
         };
-        self.draw_scene(&mut encoder, res, &meshes, scene_pipeline, &t.scene_view, t.resolve_view.as_ref(), &t.scene_depth_view, keep_depth);
+        self.draw_scene(&mut encoder, res, &meshes, scene_pipeline, group1, &t.scene_view, t.resolve_view.as_ref(), &t.scene_depth_view, keep_depth);
         if let (Some((pipeline, _)), Some((bind_group, scene_texture, view))) = (&post.edges, &t.edges) {
             encoder.copy_texture_to_texture(
                 wgpu::TexelCopyTextureInfo { texture: scene_texture, mip_level: 0, origin: wgpu::Origin3d::ZERO, aspect: wgpu::TextureAspect::All },
@@ -740,7 +876,7 @@ impl Renderer {
         let bpp = bytes_per_pixel(format);
         copy_to_buffer(&mut encoder, &t.output, &t.readback, width, height, bpp);
         if let (Some(d), true) = (&t.depth, with_depth) {
-            self.draw_scene(&mut encoder, res, &meshes, &self.depth_pipeline, &d.color_view, None, &d.depth_view, false);
+            self.draw_scene(&mut encoder, res, &meshes, &self.depth_pipeline, None, &d.color_view, None, &d.depth_view, false);
             copy_to_buffer(&mut encoder, &d.color, &d.readback, width, height, 4);
         }
         let submission = self.queue.submit([encoder.finish()]);
@@ -763,6 +899,7 @@ impl Renderer {
         res: &FrameResources,
         meshes: &MeshTable,
         pipeline: &wgpu::RenderPipeline,
+        group1: Option<&wgpu::BindGroup>,
         color: &wgpu::TextureView,
         resolve: Option<&wgpu::TextureView>,
         depth: &wgpu::TextureView,
@@ -785,6 +922,9 @@ impl Renderer {
         });
         pass.set_pipeline(pipeline);
         pass.set_bind_group(0, &res.view_bind_group, &[]);
+        if let Some(group) = group1 {
+            pass.set_bind_group(1, group, &[]);
+        }
         let stride = size_of::<InstanceRaw>() as u64;
         for &i in &res.draw_order {
             let Some(mesh) = meshes.get(res.instance_meshes[i]) else { continue };
@@ -986,6 +1126,31 @@ fn view_uniform(light: &RingLight, camera: &Camera, gain: f64) -> Result<ViewUni
 }
 
 
+
+/// The infrared pass's projector block for a camera at `camera_from_world`: the rotation from the
+/// camera frame to the projector's, the projector centre in the camera frame, the intensity
+/// scale and the pattern's intrinsics in texture coordinates.
+fn projector_uniform(at: &ProjectorAt<'_>, camera_from_world: &nalgebra::Isometry3<f64>) -> Result<ProjectorUniform, RenderError> {
+    let p = at.projector;
+    let camera_from_projector = camera_from_world * at.pose_world_from_projector;
+    let r = camera_from_projector.rotation.to_rotation_matrix();
+    let c = camera_from_projector.translation.vector;
+    let [fx, fy] = p.focal_texels();
+    let (w, h) = (p.pattern.width as f64, p.pattern.height as f64);
+    let scale = p.intensity * p.reference_distance_m * p.reference_distance_m;
+    let values = [fx, fy, scale, c.x, c.y, c.z];
+    if !values.iter().all(|v| v.is_finite()) || fx <= 0.0 || fy <= 0.0 || scale < 0.0 {
+        return Err(RenderError::BadView { problem: format!("projector {p:?} at {:?}", at.pose_world_from_projector) });
+    }
+    // Rows of R_projector_from_camera = columns of R_camera_from_projector.
+    let rows = [0, 1, 2].map(|i| [r[(0, i)] as f32, r[(1, i)] as f32, r[(2, i)] as f32, 0.0]);
+    Ok(ProjectorUniform {
+        rows,
+        centre: [c.x as f32, c.y as f32, c.z as f32, scale as f32],
+        // The pattern's principal point is its centre: texture coordinate 0.5.
+        k: [(fx / w) as f32, (fy / h) as f32, 0.5, 0.5],
+    })
+}
 
 /// A bind group layout with one unfilterable 2D float texture read by a fragment shader (the
 /// input of the edge and downsample passes).

@@ -18,6 +18,7 @@
 mod camera;
 mod gpu;
 mod mesh;
+mod rgbd;
 mod sensor;
 mod views;
 
@@ -26,6 +27,7 @@ use nalgebra::Isometry3;
 pub use camera::{Camera, Intrinsics};
 pub use gpu::{Antialiasing, BACKEND_ENV, DepthImage, Frame, MeshId, Renderer, RendererPool};
 pub use mesh::{FEATURE_ANGLE_RAD, MESH_SAGITTA_M, Mesh, Vertex};
+pub use rgbd::{DotPattern, Projector, ProjectorAt, RgbdCamera, RgbdFrame};
 pub use sensor::Sensor;
 pub use views::{CellMeshes, cell_views, offline_camera, online_camera};
 
@@ -166,12 +168,16 @@ pub struct ColorInstance {
     pub pose_world_from_model: Isometry3<f64>,
     /// Diffuse reflectance of red, green and blue light, 0–1 each.
     pub albedo_rgb: [f64; 3],
+    /// Diffuse reflectance in the near infrared (the band of an RGB-D camera's IR imagers and
+    /// dot projector), 0–1.
+    pub albedo_ir: f64,
 }
 
 impl ColorInstance {
-    /// A grey object: `instance`'s albedo in every channel.
+    /// A grey object: `instance`'s albedo in every channel and in the infrared.
     pub fn grey(instance: &Instance) -> ColorInstance {
-        ColorInstance { mesh: instance.mesh, pose_world_from_model: instance.pose_world_from_model, albedo_rgb: [instance.albedo; 3] }
+        let a = instance.albedo;
+        ColorInstance { mesh: instance.mesh, pose_world_from_model: instance.pose_world_from_model, albedo_rgb: [a; 3], albedo_ir: a }
     }
 }
 

@@ -186,7 +186,7 @@ impl CameraSpec {
     }
 }
 
-/// The online and offline cameras.
+/// The cell's cameras: seed 000's online and offline cameras, seed 001's RGB-D camera.
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Cameras {
@@ -195,6 +195,109 @@ pub struct Cameras {
     pub offline: CameraSpec,
     /// The online camera on the gantry's tool (720×540, 6.9 µm, 50 mm lens).
     pub online: CameraSpec,
+    /// The UR5's eye-in-hand RGB-D camera (seed 001 §2.4, a RealSense D435i).
+    pub rgbd: RgbdSpec,
+}
+
+/// An active stereo RGB-D camera as its data sheet gives it (seed 001 §2.4: a RealSense D435i):
+/// two infrared imagers on a horizontal baseline with a dot projector between them, and a colour
+/// imager beside them, in one module. The module frame is the left IR imager's (OpenCV axes: x
+/// right, y down, z along the optical axis), as the D435i's depth frame; the right imager sits at
+/// `+baseline_mm` along x and the others where their `_position_mm` say, all looking along z.
+/// Defaults: the D435i's depth stream at 848 × 480 (the D435's best depth resolution: 87° × 58°
+/// field of view, 50 mm baseline, 30 fps) and its colour stream at 640 × 480 (a 4:3 crop of the
+/// 1920 × 1080 sensor's 69° × 42°: 54.5° × 42°).
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RgbdSpec {
+    /// Depth (IR) stream resolution, `[width, height]` px.
+    pub ir_resolution_px: [u32; 2],
+    /// Horizontal field of view of the IR imagers at that resolution, degrees (square pixels,
+    /// principal point at the image centre).
+    pub ir_hfov_deg: f64,
+    /// Distance between the two IR imagers' centres, mm.
+    pub baseline_mm: f64,
+    /// IR sensor noise, σ in grey levels.
+    pub ir_noise_sigma: f64,
+    /// IR exposure × gain.
+    pub ir_gain: f64,
+    /// Uniform ambient infrared (room light through the IR-pass filters), fraction of full scale
+    /// on a white surface.
+    pub ir_ambient: f64,
+    /// Colour stream resolution, `[width, height]` px.
+    pub color_resolution_px: [u32; 2],
+    /// Horizontal field of view of the colour imager at that resolution, degrees.
+    pub color_hfov_deg: f64,
+    /// Colour imager centre in the module frame, mm.
+    pub color_position_mm: [f64; 3],
+    /// Colour sensor noise, σ in grey levels per channel.
+    pub color_noise_sigma: f64,
+    /// Colour exposure × gain.
+    pub color_gain: f64,
+    /// Whether the IR dot projector is on (the D435i's laser emitter).
+    pub projector: bool,
+    /// Projector centre in the module frame, mm.
+    pub projector_position_mm: [f64; 3],
+    /// Projector field of view, `[horizontal, vertical]` degrees.
+    pub projector_fov_deg: [f64; 2],
+    /// Number of dots the projector casts over its field of view.
+    pub projector_dots: u32,
+    /// A dot's peak irradiance on a white surface facing the projector at `working_distance_mm`,
+    /// fraction of full scale; it falls off with the squared distance.
+    pub projector_intensity: f64,
+    /// The distance the projector's intensity is given at, mm.
+    pub working_distance_mm: f64,
+    /// The depth range the stereo matcher searches (its disparity window), `[near, far]` mm.
+    pub depth_range_mm: [f64; 2],
+    /// Nominal mount: the module frame's origin in the UR5's tool0 frame, mm.
+    pub mount_mm: [f64; 3],
+    /// Nominal mount: the module frame's rotation in tool0, `[rx, ry, rz]` degrees with
+    /// R = Rz·Ry·Rx.
+    pub mount_rpy_deg: [f64; 3],
+}
+
+impl Default for RgbdSpec {
+    fn default() -> Self {
+        RgbdSpec {
+            ir_resolution_px: [848, 480],
+            ir_hfov_deg: 87.0,
+            baseline_mm: 50.0,
+            ir_noise_sigma: 2.0,
+            ir_gain: 1.0,
+            ir_ambient: 0.1,
+            color_resolution_px: [640, 480],
+            color_hfov_deg: 54.5,
+            color_position_mm: [-15.0, 0.0, 0.0],
+            color_noise_sigma: 2.0,
+            color_gain: 1.0,
+            projector: true,
+            projector_position_mm: [25.0, 0.0, 0.0],
+            projector_fov_deg: [86.0, 57.0],
+            projector_dots: 20_000,
+            projector_intensity: 0.5,
+            working_distance_mm: 400.0,
+            depth_range_mm: [200.0, 1300.0],
+            mount_mm: [0.0, -70.0, 35.0],
+            mount_rpy_deg: [0.0, 0.0, 0.0],
+        }
+    }
+}
+
+impl RgbdSpec {
+    /// Focal length of the IR imagers, px.
+    pub fn ir_focal_px(&self) -> f64 {
+        focal_from_hfov(self.ir_resolution_px[0], self.ir_hfov_deg)
+    }
+
+    /// Focal length of the colour imager, px.
+    pub fn color_focal_px(&self) -> f64 {
+        focal_from_hfov(self.color_resolution_px[0], self.color_hfov_deg)
+    }
+}
+
+/// The focal length (px) of a pinhole `width_px` wide whose horizontal field of view is `hfov_deg`.
+fn focal_from_hfov(width_px: u32, hfov_deg: f64) -> f64 {
+    width_px as f64 / 2.0 / (hfov_deg.to_radians() / 2.0).tan()
 }
 
 impl Default for Cameras {
@@ -230,6 +333,7 @@ impl Default for Cameras {
                 gain: 1.0,
                 defocus_px: 0.0,
             },
+            rgbd: RgbdSpec::default(),
         }
     }
 }
@@ -623,6 +727,43 @@ fn validate_camera(src: &SourceText, name: &str, c: &CameraSpec) -> Result<(), I
     Ok(())
 }
 
+fn validate_rgbd(src: &SourceText, c: &RgbdSpec) -> Result<(), InputError> {
+    let f = |k: &str| format!("cameras.rgbd.{k}");
+    for (key, res) in [("ir_resolution_px", c.ir_resolution_px), ("color_resolution_px", c.color_resolution_px)] {
+        for (i, &n) in res.iter().enumerate() {
+            if !(16..=4096).contains(&n) {
+                return Err(src.invalid(format!("{}[{i}]", f(key)), format!("{} = {n} pixels", ["width", "height"][i]), "between 16 and 4096 pixels"));
+            }
+        }
+    }
+    check_range(src, &f("ir_hfov_deg"), c.ir_hfov_deg, 1.0, 150.0)?;
+    check_range(src, &f("color_hfov_deg"), c.color_hfov_deg, 1.0, 150.0)?;
+    check_range(src, &f("baseline_mm"), c.baseline_mm, 1.0, 1000.0)?;
+    check_range(src, &f("ir_noise_sigma"), c.ir_noise_sigma, 0.0, 64.0)?;
+    check_range(src, &f("color_noise_sigma"), c.color_noise_sigma, 0.0, 64.0)?;
+    check_range(src, &f("ir_gain"), c.ir_gain, 0.01, 100.0)?;
+    check_range(src, &f("color_gain"), c.color_gain, 0.01, 100.0)?;
+    check_range(src, &f("ir_ambient"), c.ir_ambient, 0.0, 10.0)?;
+    for (i, v) in c.projector_fov_deg.iter().enumerate() {
+        check_range(src, &format!("{}[{i}]", f("projector_fov_deg")), *v, 1.0, 150.0)?;
+    }
+    if !(1..=1_000_000).contains(&c.projector_dots) {
+        return Err(src.invalid(f("projector_dots"), format!("{} dots", c.projector_dots), "between 1 and 1000000"));
+    }
+    check_range(src, &f("projector_intensity"), c.projector_intensity, 0.0, 100.0)?;
+    check_positive(src, &f("working_distance_mm"), c.working_distance_mm)?;
+    let [near, far] = c.depth_range_mm;
+    if !(near.is_finite() && far.is_finite() && near > 0.0 && near < far) {
+        return Err(src.invalid(f("depth_range_mm"), format!("[{near}, {far}] is not a range"), "[near, far] with 0 < near < far"));
+    }
+    for (key, v) in [("color_position_mm", c.color_position_mm), ("projector_position_mm", c.projector_position_mm), ("mount_mm", c.mount_mm), ("mount_rpy_deg", c.mount_rpy_deg)] {
+        if !v.iter().all(|x| x.is_finite()) {
+            return Err(src.invalid(f(key), "a coordinate is not finite", "finite numbers"));
+        }
+    }
+    Ok(())
+}
+
 fn validate(src: &SourceText, s: &ScenarioFile) -> Result<(), InputError> {
     if s.name.trim().is_empty() {
         return Err(src.invalid("name", "the name is empty", "a short scenario name"));
@@ -644,6 +785,7 @@ fn validate(src: &SourceText, s: &ScenarioFile) -> Result<(), InputError> {
     check_range(src, "placement.misplaced_angle_deg", p.misplaced_angle_deg, 0.0, 180.0)?;
     validate_camera(src, "offline", &s.cameras.offline)?;
     validate_camera(src, "online", &s.cameras.online)?;
+    validate_rgbd(src, &s.cameras.rgbd)?;
     let l = &s.light;
     check_range(src, "light.ring_intensity", l.ring_intensity, 0.0, 100.0)?;
     check_range(src, "light.ring_radius_mm", l.ring_radius_mm, 0.0, 1000.0)?;
@@ -760,6 +902,20 @@ mod tests {
         let e = Scenario::parse(Path::new("s.toml"), &bad, Path::new(ASSETS_DIR)).unwrap_err().to_string();
         let line = bad.lines().position(|l| l.starts_with("belt_rgb")).unwrap() + 1;
         assert!(e.starts_with(&format!("s.toml:{line}")) && e.contains("light.belt_rgb[1]") && e.contains("[0, 1]"), "{e}");
+    }
+
+    #[test]
+    fn the_rgbd_camera_defaults_to_a_d435i_and_a_bad_key_names_its_line() {
+        let s = Scenario::default_embedded().unwrap();
+        let c = &s.spec.cameras.rgbd;
+        assert_eq!((c.ir_resolution_px, c.baseline_mm, c.color_resolution_px), ([848, 480], 50.0, [640, 480]));
+        let text = format!("{DEFAULT_SCENARIO}\n[cameras.rgbd]\nbaseline_mm = 55.0\nprojector = false\n");
+        let s = Scenario::parse(Path::new("s.toml"), &text, Path::new(ASSETS_DIR)).unwrap();
+        assert!(s.spec.cameras.rgbd.baseline_mm == 55.0 && !s.spec.cameras.rgbd.projector);
+        let bad = format!("{DEFAULT_SCENARIO}\n[cameras.rgbd]\ndepth_range_mm = [900.0, 300.0]\n");
+        let e = Scenario::parse(Path::new("s.toml"), &bad, Path::new(ASSETS_DIR)).unwrap_err().to_string();
+        let line = bad.lines().position(|l| l.starts_with("depth_range_mm")).unwrap() + 1;
+        assert!(e.starts_with(&format!("s.toml:{line}")) && e.contains("cameras.rgbd.depth_range_mm") && e.contains("near < far"), "{e}");
     }
 
     #[test]
