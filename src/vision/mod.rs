@@ -9,7 +9,9 @@
 //! Stages, one file each: [`preprocess`] (blur, thresholds, morphology, HSV), [`edges`] (Canny with
 //! sub-pixel edge points), [`contours`] (borders with hierarchy, sub-pixel refinement), [`fit`]
 //! (hull, minimum-area rectangle, enclosing circle, circle and line fits), [`offline`] (the offline
-//! frame measurement), [`mod@locate`] (edge template matching for the online camera), [`skeleton`]
+//! frame measurement), [`mod@locate`] (edge template matching for the online camera), [`parts`]
+//! (seed 001's parts on a belt in a colour image: segmentation, centres, angles, template
+//! matching of the types), [`skeleton`]
 //! (medial axis split into segments), [`change`] (change detection in a region of attention),
 //! and [`synth`] (exactly known anti-aliased test scenes for tests, benches and accuracy sweeps).
 //!
@@ -29,6 +31,7 @@ pub mod edges;
 pub mod fit;
 pub mod locate;
 pub mod offline;
+pub mod parts;
 pub mod preprocess;
 pub mod skeleton;
 pub mod synth;
