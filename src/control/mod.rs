@@ -19,6 +19,7 @@ pub mod arm;
 pub mod changeover;
 pub mod cycle;
 pub mod guidance;
+pub mod tracking;
 
 use image::GrayImage;
 
@@ -53,6 +54,17 @@ pub enum ControlError {
     Capture {
         /// Which camera.
         camera: CameraId,
+        /// Why.
+        reason: String,
+    },
+    /// The cell refused a command.
+    #[error(transparent)]
+    Command(#[from] crate::port::CommandError),
+    /// A pose the setup needs cannot be reached.
+    #[error("{what} cannot be reached: {reason}")]
+    Unreachable {
+        /// Which pose.
+        what: String,
         /// Why.
         reason: String,
     },
