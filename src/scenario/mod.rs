@@ -601,9 +601,9 @@ impl Default for Ur5 {
             base_yaw_deg: 180.0,
             link_error_mm: 0.0,
             joint_speed_deg_s: 180.0,
-            joint_accel_deg_s2: 720.0,
+            joint_accel_deg_s2: 360.0,
             tool_speed_mm_s: 600.0,
-            tool_accel_mm_s2: 2500.0,
+            tool_accel_mm_s2: 1500.0,
             tool_length_mm: 100.0,
             cup_radius_mm: 8.0,
         }
@@ -653,7 +653,7 @@ pub struct Parts {
 
 impl Default for Parts {
     fn default() -> Self {
-        Parts { gap_mm: [150.0, 250.0], across_mm: 40.0, yaw_deg: 180.0, spawn_mm: -750.0, bin_size_mm: [180.0, 160.0, 60.0], types: Vec::new() }
+        Parts { gap_mm: [150.0, 250.0], across_mm: 40.0, yaw_deg: 180.0, spawn_mm: -690.0, bin_size_mm: [180.0, 160.0, 60.0], types: Vec::new() }
     }
 }
 
@@ -708,9 +708,9 @@ impl Default for Tracking {
             strategy: TrackingStrategy::Conveyor,
             rate_hz: 100.0,
             detect_hz: 4.0,
-            kp: [0.25, 0.25, 0.25],
-            ki: [0.004, 0.004, 0.004],
-            kd: [0.1, 0.1, 0.1],
+            kp: [0.1, 0.1, 0.1],
+            ki: [0.002, 0.002, 0.002],
+            kd: [0.05, 0.05, 0.05],
             match_tolerance_mm: 0.5,
             match_time_s: 0.2,
             hover_mm: 40.0,

@@ -430,21 +430,24 @@ fn look_at(eye: nalgebra::Vector3<f64>, aim: nalgebra::Vector3<f64>, roll: f64) 
 /// marker hole and a homography, [`correct_ellipse_centres`] removes the perspective offset of
 /// each hole's image centre from its centre's projection, and `calib::calibrate_hand_eye` fits.
 pub fn hand_eye_calibration(scenario: &Scenario, imaging: &Imaging, rng: &mut ChaCha8Rng) -> Result<HandEyeRun, TrialError> {
+    hand_eye_calibration_of(scenario, imaging, &hand_eye_camera_spec(), nominal_camera_in_flange(), rng)
+}
+
+/// [`hand_eye_calibration`] of the camera `spec` whose nominal mount on tool0 is `nominal`.
+pub fn hand_eye_calibration_of(scenario: &Scenario, imaging: &Imaging, spec: &crate::scenario::CameraSpec, nominal: Isometry3<f64>, rng: &mut ChaCha8Rng) -> Result<HandEyeRun, TrialError> {
     use crate::calib::{HandEyeNoise, HandEyeStation, PinholeIntrinsics, calibrate_hand_eye};
     use crate::render::{Camera, Instance, Intrinsics, Mesh, RingLight, Scene, Sensor};
     use crate::scenario::FrameModel;
     use crate::control::arm::ArmModel;
 
     let arm = ArmModel::ur5();
-    let spec = hand_eye_camera_spec();
     let model = FrameModel::parse(std::path::Path::new("<hand-eye target>"), &hand_eye_target_toml())?;
     let mesh = imaging.renderer.upload(&Mesh::frame(&model)?)?;
-    let intrinsics = Intrinsics::from_spec(&spec);
+    let intrinsics = Intrinsics::from_spec(spec);
     let nominal_intrinsics = PinholeIntrinsics { fx_px: intrinsics.fx, fy_px: intrinsics.fy, cx_px: intrinsics.cx, cy_px: intrinsics.cy };
     let target_m = hand_eye_target_points();
 
     // Truth: the camera's mount, the base in the cell, the target on the table.
-    let nominal = nominal_camera_in_flange();
     let mount_t = Vector3::from_fn(|_, _| rng.random_range(-3e-3..=3e-3));
     let mount_r = Vector3::from_fn(|_, _| rng.random_range(-1.0f64..=1.0).to_radians());
     let true_x = nominal * Isometry3::new(mount_t, mount_r);
@@ -452,8 +455,8 @@ pub fn hand_eye_calibration(scenario: &Scenario, imaging: &Imaging, rng: &mut Ch
     let base_in_cell = Isometry3::new(Vector3::new(ur5.base_mm[0], ur5.base_mm[1], ur5.base_mm[2]) * 1e-3, Vector3::z() * ur5.base_yaw_deg.to_radians());
     let target_in_base = Isometry3::new(Vector3::new(0.45 + rng.random_range(-0.02..=0.02), 0.1 + rng.random_range(-0.02..=0.02), 0.0), Vector3::z() * rng.random_range(-0.3..=0.3));
     let model_in_target = Isometry3::translation(0.0, 0.0, -model.thickness_m);
-    let light = RingLight::from_spec(&scenario.spec.light, &spec);
-    let sensor = Sensor::from_spec(&spec);
+    let light = RingLight::from_spec(&scenario.spec.light, spec);
+    let sensor = Sensor::from_spec(spec);
     let encoder = Normal::new(0.0, ENCODER_SIGMA_RAD).map_err(|e| TrialError::Stuck { what: e.to_string() })?;
     let radii: Vec<f64> = (0..target_m.len()).map(|k| if k == 0 { HAND_EYE_MARKER_RADIUS_M } else { HAND_EYE_HOLE_RADIUS_M }).collect();
 

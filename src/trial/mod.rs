@@ -12,6 +12,7 @@
 pub mod calibrate;
 pub mod imaging;
 pub mod overlay;
+pub mod ur5;
 
 use std::time::Instant;
 

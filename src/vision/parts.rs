@@ -3,9 +3,9 @@
 //! closing), connected regions, and per region its sub-pixel centre, its angle (minimum-area
 //! rectangle) and template matching against the part types' top faces to tell them apart.
 //!
-//! The centre is the region's coverage-weighted centroid: each pixel of the region and of the ring
-//! of pixels around it weighs by where its value (in the unblurred image) lies between the belt's
-//! and the part's top face, so an anti-aliased edge pixel counts exactly as far as the part covers
+//! The centre is the region's coverage-weighted centroid: a pixel inside the part counts fully,
+//! and one at its edge (or a hole's) by where its value (in the unblurred image) lies between the
+//! belt's and the part's top face, so an anti-aliased edge pixel counts as far as the part covers
 //! it. A tall part's side walls, lit at a glancing angle, fall below the region's level and
 //! count only in the ring. It is the centroid of the top face's material; a type's template knows
 //! how far that lies from its outline's centre.
@@ -257,10 +257,15 @@ fn blob(segment: usize, region: &[(u32, u32)], value: &GrayImage) -> Blob {
     }
     let level_belt = if ring.is_empty() { 0.0 } else { median_of(&mut ring) };
     let span = (level_top - level_belt).max(1.0);
+    let coverage = |x: i64, y: i64| (f64::from(value.get_pixel(x as u32, y as u32)[0]) - level_belt) / span;
     let (mut sw, mut su, mut sv) = (0.0, 0.0, 0.0);
     for y in (y0 + 2)..=(y1 - 2) {
         for x in (x0 + 2)..=(x1 - 2) {
-            let weight = ((f64::from(value.get_pixel(x as u32, y as u32)[0]) - level_belt) / span).clamp(0.0, 1.0);
+            // A pixel whose 3 × 3 neighbourhood lies on the part counts fully (the top face's
+            // shading varies across a large part); one at an edge by its coverage.
+            let c = coverage(x, y);
+            let interior = c >= 0.5 && (-1..=1).all(|dy| (-1..=1).all(|dx| coverage(x + dx, y + dy) >= 0.5));
+            let weight = if interior { 1.0 } else { c.clamp(0.0, 1.0) };
             // Only the region and the pixels next to it: a neighbour's edge does not count.
             let near = (-margin..=margin).any(|dy| (-margin..=margin).any(|dx| inside(x + dx, y + dy)));
             if weight > 0.0 && near {
@@ -287,7 +292,10 @@ fn median_of(v: &mut [f64]) -> f64 {
     if v.is_empty() { 0.0 } else { v[v.len() / 2] }
 }
 
-/// Place `template` on `blob` at `px_per_m` (the image scale at the part's top face): its
+/// Place `template` on `blob` at `px_per_m` (the image scale at the part's top face), as a camera
+/// facing the top face sees it — mirrored: with the part's z toward the camera, the image's v
+/// (down) runs against the part's y, so a part turned by `a` maps its point (x, y) to the image
+/// offset `scale · (x cos a + y sin a, x sin a − y cos a)` from its origin. Its
 /// material centroid on the blob's, turned by each candidate angle (the rectangle's long side as
 /// the template's long side, and its opposite; every quarter turn for a square-ish part), and
 /// scored by the intersection over union of the two masks. The best placement.
@@ -302,10 +310,10 @@ pub fn match_template(blob: &Blob, template: &Template, px_per_m: f64) -> Match 
     for t in turns {
         let angle = wrap_deg(base + t);
         let (s, c) = angle.to_radians().sin_cos();
-        // Image (u right, v down) from the part frame (x along the angle): a rotation by the
-        // angle, scaled, the material centroid on the blob's.
+        // The image offset of the material centroid from the outline centre (mirrored, turned,
+        // scaled); the centroid on the blob's.
         let off = template.centroid_m;
-        let centre = [blob.centroid_px[0] - (c * off.x - s * off.y) * px_per_m, blob.centroid_px[1] - (s * off.x + c * off.y) * px_per_m];
+        let centre = [blob.centroid_px[0] - (c * off.x + s * off.y) * px_per_m, blob.centroid_px[1] - (s * off.x - c * off.y) * px_per_m];
         let score = iou(blob, template, centre, (s, c), px_per_m);
         if score > best.score {
             best = Match { centre_px: centre, angle_deg: angle, score };
@@ -323,7 +331,7 @@ fn iou(blob: &Blob, template: &Template, centre: PointPx, (s, c): (f64, f64), px
     for v in (v0 - grow)..=(v1 + grow) {
         for u in (u0 - grow)..=(u1 + grow) {
             let (du, dv) = ((u as f64 - centre[0]) / px_per_m, (v as f64 - centre[1]) / px_per_m);
-            let p = P2::new(c * du + s * dv, -s * du + c * dv);
+            let p = P2::new(c * du + s * dv, s * du - c * dv);
             let (a, b) = (template.on_material(p), blob.contains(u, v));
             both += usize::from(a && b);
             either += usize::from(a || b);
@@ -388,5 +396,35 @@ mod tests {
         assert!(a.score > 0.9 && l.score < 0.6, "square {a:?}, long {l:?}");
         let edge = square_scene([10.0, 120.0], 60.0, 0.0, [200, 30, 30]);
         assert!(find_blobs(&edge, &seg, &DetectParams::default()).unwrap().is_empty());
+    }
+
+    #[test]
+    fn an_asymmetric_part_is_placed_at_its_outline_centre_and_turned_the_right_way_round() {
+        // A 40 mm square with a hole off its centre, seen from above at 1.5 px/mm, turned 30°.
+        let square = Polygon::new(vec![P2::new(-0.02, -0.02), P2::new(0.02, -0.02), P2::new(0.02, 0.02), P2::new(-0.02, 0.02)]);
+        let hole = Polygon::new((0..24).map(|k| {
+            let a = k as f64 * std::f64::consts::TAU / 24.0;
+            P2::new(0.01 + 0.005 * a.cos(), 0.006 + 0.005 * a.sin())
+        }).collect());
+        let t = Template::new(square, vec![hole]);
+        let (centre, angle, scale) = ([160.4, 118.8], 30.0f64, 1500.0);
+        let (s, c) = angle.to_radians().sin_cos();
+        let img = RgbImage::from_fn(320, 240, |x, y| {
+            let mut n = 0;
+            for j in 0..8 {
+                for i in 0..8 {
+                    let (du, dv) = ((x as f64 + (i as f64 + 0.5) / 8.0 - 0.5 - centre[0]) / scale, (y as f64 + (j as f64 + 0.5) / 8.0 - 0.5 - centre[1]) / scale);
+                    n += usize::from(t.on_material(P2::new(c * du + s * dv, s * du - c * dv)));
+                }
+            }
+            let f = n as f64 / 64.0;
+            image::Rgb([(30.0 + 170.0 * f) as u8; 3])
+        });
+        let b = &find_blobs(&img, &[Segment::Grey { max_s: 0.2 }], &DetectParams::default()).unwrap()[0];
+        let m = match_template(b, &t, scale);
+        let e = ((m.centre_px[0] - centre[0]).powi(2) + (m.centre_px[1] - centre[1]).powi(2)).sqrt();
+        assert!(e < 0.1, "{m:?}: {e} px off");
+        let da = (m.angle_deg - angle + 540.0).rem_euclid(360.0) - 180.0;
+        assert!(da.abs() < 1.5, "{m:?}");
     }
 }

@@ -21,6 +21,16 @@ pub const UR5_URDF: &str = include_str!("../../assets/ur5.urdf");
 const MOTOR_STIFFNESS: Real = 1.0e6;
 /// Joint position motor damping, 1/s.
 const MOTOR_DAMPING: Real = 2.0e3;
+/// The drives' reference filter: the servo setpoints pass a critically damped second-order
+/// filter of this natural frequency (with their rates fed forward, so a steady ramp is followed
+/// without lag) before they reach the motors, as a robot controller's trajectory smoothing keeps
+/// its joint accelerations finite between setpoints, rad/s.
+const REFERENCE_FILTER_RAD_S: f64 = 2.0 * std::f64::consts::PI * 6.0;
+/// Time constant of the acceleration a held part's seal feels (the cup's bellows and lip), s.
+const CUP_RESPONSE_S: f64 = 0.015;
+/// A servo command no longer than this is part of a stream: its setpoint keeps its rate for up
+/// to one step past its end, until the next command comes, s.
+const STREAM_COMMAND_S: f64 = 0.05;
 
 /// The mounted arm.
 pub(crate) struct Ur5Arm {
@@ -37,6 +47,9 @@ pub(crate) struct Ur5Arm {
     ramp_s: f64,
     /// The targets changed since the motors were last written (the arm must wake).
     moved: bool,
+    /// The reference filter's state: the filtered setpoints and their rates.
+    reference: [f64; 6],
+    reference_rate: [f64; 6],
     /// The tool's length along tool0's z to the suction cup's lip, m.
     tool_length_m: f64,
     /// tool0's velocity and acceleration at the last step, cell frame.
@@ -88,6 +101,8 @@ impl Ur5Arm {
             ramp_start_s: 0.0,
             ramp_s: 0.0,
             moved: true,
+            reference: [0.0; 6],
+            reference_rate: [0.0; 6],
             tool_length_m: u.tool_length_mm * 1e-3,
             tool0_vel: Vector3::zeros(),
             tool0_accel: Vector3::zeros(),
@@ -123,26 +138,43 @@ impl Ur5Arm {
         Ok(())
     }
 
-    /// The motors' setpoints (rad) and their rates (rad/s) at `t`.
+    /// The servo setpoints (rad) and their rates (rad/s) at `t`: linear over a command's
+    /// duration; a streamed command's for one step more.
     fn setpoint(&self, t: f64) -> ([f64; 6], [f64; 6]) {
-        if self.ramp_s <= 0.0 || t >= self.ramp_start_s + self.ramp_s {
+        let end = self.ramp_start_s + self.ramp_s;
+        let lookahead = if self.ramp_s <= STREAM_COMMAND_S { DT_S + 1e-9 } else { 0.0 };
+        if self.ramp_s <= 0.0 || t > end + lookahead {
             return (self.targets, [0.0; 6]);
         }
-        let f = ((t - self.ramp_start_s) / self.ramp_s).clamp(0.0, 1.0);
-        (std::array::from_fn(|j| self.from[j] + (self.targets[j] - self.from[j]) * f), std::array::from_fn(|j| (self.targets[j] - self.from[j]) / self.ramp_s))
+        let f = (t - self.ramp_start_s) / self.ramp_s;
+        (std::array::from_fn(|j| self.from[j] + (self.targets[j] - self.from[j]) * f.max(0.0)), std::array::from_fn(|j| (self.targets[j] - self.from[j]) / self.ramp_s))
     }
 
-    /// Write the setpoints at `t` (the step about to be taken) into the joints' position motors,
-    /// with their rates as the motors' velocity targets (waking the arm when they move).
+    /// Advance the reference filter to `t` (the step about to be taken) and write it into the
+    /// joints' position motors, its rates as their velocity targets (waking the arm while it
+    /// moves).
     pub(crate) fn drive(&mut self, phys: &mut PhysicsWorld, t: f64) {
-        let ramping = self.ramp_s > 0.0 && t <= self.ramp_start_s + self.ramp_s + DT_S;
-        if !std::mem::take(&mut self.moved) && !ramping {
+        let (sp, sv) = self.setpoint(t);
+        let w = REFERENCE_FILTER_RAD_S;
+        let mut settled = true;
+        for j in 0..6 {
+            let a = w * w * (sp[j] - self.reference[j]) + 2.0 * w * (sv[j] - self.reference_rate[j]);
+            self.reference_rate[j] += a * DT_S;
+            self.reference[j] += self.reference_rate[j] * DT_S;
+            settled &= (sp[j] - self.reference[j]).abs() < 1e-9 && self.reference_rate[j].abs() < 1e-9 && sv[j] == 0.0;
+        }
+        if settled {
+            self.reference = sp;
+            self.reference_rate = [0.0; 6];
+        }
+        if !std::mem::take(&mut self.moved) && settled {
             return;
         }
+        self.moved = !settled;
         for h in &self.links {
             phys.wake_up(*h, true);
         }
-        let (q, v) = self.setpoint(t);
+        let (q, v) = (self.reference, self.reference_rate);
         for (k, h) in self.joints.iter().enumerate() {
             if let Some((mb, id)) = phys.multibody_joints.get_mut(*h)
                 && let Some(link) = mb.link_mut(id)
@@ -173,15 +205,22 @@ impl Ur5Arm {
         mb.generalized_velocity_mut().fill(0.0);
         mb.forward_kinematics(&phys.bodies, true);
         mb.update_rigid_bodies(&mut phys.bodies, false);
+        self.reference = q;
+        self.reference_rate = [0.0; 6];
+        self.moved = true;
         self.drive(phys, 0.0);
         Ok(())
     }
 
-    /// After a step: differentiate tool0's velocity into its acceleration.
+    /// After a step: differentiate tool0's velocity into its acceleration, low-passed over
+    /// [`CUP_RESPONSE_S`] (the load a compliant cup passes on to its seal: a step's jolt of the
+    /// light end link as a held part leaves the belt's contact is not a sustained acceleration).
     pub(crate) fn track(&mut self, phys: &PhysicsWorld) {
         let l = phys.bodies[self.tool0].linvel();
         let v = Vector3::new(l.x as f64, l.y as f64, l.z as f64);
-        self.tool0_accel = (v - self.tool0_vel) / DT_S;
+        let raw = (v - self.tool0_vel) / DT_S;
+        let k = DT_S / (CUP_RESPONSE_S + DT_S);
+        self.tool0_accel += (raw - self.tool0_accel) * k;
         self.tool0_vel = v;
     }
 

@@ -49,6 +49,9 @@ const PID_Z_TOLERANCE_M: f64 = 0.0008;
 const ARM_MARGIN_M: f64 = 0.02;
 /// Time the approach is expected to take at most when a target is chosen, s (its window check).
 const APPROACH_ESTIMATE_S: f64 = 1.2;
+/// The acceleration with which the tool takes up the belt's speed at the start of an intercept,
+/// and gives it up after a lift, m/s².
+const BELT_SPEED_ACCEL_M_S2: f64 = 0.5;
 
 /// One exposure of the RGB-D module: the colour frame, and the infrared pair when it was asked
 /// for (depth is measured from it).
@@ -377,8 +380,11 @@ enum Phase {
     ToWait { mv: JointMove, start_s: f64 },
     /// At the waiting pose, polling the camera.
     Waiting,
-    /// Conveyor tracking: a line in the belt's frame.
-    Line { target: usize, stage: Stage, line: CartesianLine, start_s: f64, start_counts: i64, holding_since: Option<f64> },
+    /// Conveyor tracking: a line in the belt's frame; the frame's motion taken up over `blend_s`
+    /// from the start.
+    Line { target: usize, stage: Stage, line: CartesianLine, start_s: f64, start_counts: i64, holding_since: Option<f64>, blend_s: f64 },
+    /// After the lift: the tool gives up the belt's speed smoothly before it carries the part off.
+    Leave { target: usize, from: Isometry3<f64>, velocity: Vector3<f64>, start_s: f64, duration_s: f64 },
     /// The PID chase.
     Pid { target: usize, chase: Chase, pid: Pid, command: Point3<f64>, z_target: f64, matched_s: f64 },
     /// A joint move carrying a part to its bin.
@@ -439,7 +445,8 @@ impl<'s> TrackingLoop<'s> {
         if obs.time_s + 1e-9 < self.next_tick_s {
             return Ok(());
         }
-        self.next_tick_s = obs.time_s + self.setup.period_s - 1e-9;
+        // Ticks on the rate's grid: the world's steps make them come a little late, never drift.
+        self.next_tick_s = if self.next_tick_s + self.setup.period_s > obs.time_s { self.next_tick_s + self.setup.period_s } else { obs.time_s + self.setup.period_s };
         if !self.started {
             self.started = true;
             self.command = obs.joints_rad;
@@ -486,9 +493,21 @@ impl<'s> TrackingLoop<'s> {
                 }
                 self.start_next(obs)?
             }
-            Phase::Line { target, stage, line, start_s, start_counts, holding_since } => self.line_tick(target, stage, line, start_s, start_counts, holding_since, obs, hw)?,
+            Phase::Line { target, stage, line, start_s, start_counts, holding_since, blend_s } => self.line_tick(target, stage, line, start_s, start_counts, holding_since, blend_s, obs, hw)?,
+            Phase::Leave { target, from, velocity, start_s, duration_s } => {
+                let t = (now - start_s + s.period_s).min(duration_s);
+                let pose = Isometry3::from_parts(Translation3::from(from.translation.vector + velocity * (t - t * t / (2.0 * duration_s))), from.rotation);
+                match s.arm.nearest(&pose, &self.command) {
+                    Ok(q) => self.servo(hw, q)?,
+                    Err(e) => return self.give_up(target, TargetStatus::Failed { reason: format!("leaving the belt left the arm's reach: {e}") }, hw, now),
+                }
+                if t >= duration_s { self.carry(target, now, hw)? } else { Phase::Leave { target, from, velocity, start_s, duration_s } }
+            }
             Phase::Pid { target, chase, pid, command, z_target, matched_s } => self.pid_tick(target, chase, pid, command, z_target, matched_s, obs, hw)?,
             Phase::ToBin { target, mv, start_s } => {
+                if !obs.cup_sealed {
+                    return self.give_up(target, TargetStatus::Failed { reason: "the cup lost the part on the way to the bin".into() }, hw, now);
+                }
                 let t = now - start_s + s.period_s;
                 self.servo(hw, mv.at(t).0)?;
                 if t >= mv.duration_s() {
@@ -542,7 +561,8 @@ impl<'s> TrackingLoop<'s> {
             })
             .collect();
         if !fresh.is_empty() {
-            let shot = if s.detector.depth == detect::DepthSource::Stereo { hw.capture_rgbd(true)? } else { shot };
+            // The module's full exposure (colour and the infrared pair) of the part in view.
+            let shot = hw.capture_rgbd(true)?;
             let depth = self.measure_depth(&shot);
             let (found, _rejected) = s.detector.locate(&fresh, &camera, depth.as_ref());
             for d in found {
@@ -611,7 +631,10 @@ impl<'s> TrackingLoop<'s> {
             self.targets[i].report.tracking_s = Some(obs.time_s);
             match s.strategy {
                 TrackingStrategy::Conveyor => {
-                    let hover = grasp + Vector3::z() * (s.hover_m + s.press_m);
+                    // The frame's motion is taken up over `blend` from rest: the tool ends the
+                    // approach half a blend's travel behind the frame, so aim that far ahead.
+                    let blend = s.belt.speed_m_s / BELT_SPEED_ACCEL_M_S2;
+                    let hover = grasp + Vector3::z() * (s.hover_m + s.press_m) + s.belt.direction * s.belt.speed_m_s * blend / 2.0;
                     match self.plan_line(&s.tool0_for_tip(&hover), true) {
                         Ok(line) => {
                             let end_along = s.belt.along(&grasp) + s.belt.speed_m_s * line.duration_s();
@@ -619,7 +642,7 @@ impl<'s> TrackingLoop<'s> {
                                 self.targets[i].report.status = TargetStatus::Missed { reason: format!("the intercept would end {:.0} mm along the belt, past the window's end", end_along * 1e3) };
                                 continue;
                             }
-                            return Ok(Phase::Line { target: i, stage: Stage::Approach, line, start_s: obs.time_s, start_counts: obs.belt_counts, holding_since: None });
+                            return Ok(Phase::Line { target: i, stage: Stage::Approach, line, start_s: obs.time_s, start_counts: obs.belt_counts, holding_since: None, blend_s: blend });
                         }
                         Err(reason) => {
                             self.targets[i].report.status = TargetStatus::Missed { reason: plan_reason("the intercept was refused", &reason) };
@@ -680,13 +703,16 @@ impl<'s> TrackingLoop<'s> {
 
     /// One tick of a conveyor-tracking line.
     #[allow(clippy::too_many_arguments)]
-    fn line_tick(&mut self, target: usize, stage: Stage, line: CartesianLine, start_s: f64, start_counts: i64, holding_since: Option<f64>, obs: &ArmObservation, hw: &mut dyn ArmHardware) -> Result<Phase, ControlError> {
+    fn line_tick(&mut self, target: usize, stage: Stage, line: CartesianLine, start_s: f64, start_counts: i64, holding_since: Option<f64>, blend_s: f64, obs: &ArmObservation, hw: &mut dyn ArmHardware) -> Result<Phase, ControlError> {
         let s = self.setup;
         let now = obs.time_s;
         // The command for the end of this period: the line's pose then, the frame moved by the
-        // encoder's travel so far and the nominal speed over the coming period.
+        // encoder's travel so far and the nominal speed over the coming period, less what the
+        // blend has not yet taken up (v·t − v·t²/2T before T, v·T/2 after).
         let t = now - start_s + s.period_s;
-        let drift = s.belt.travel(start_counts, obs.belt_counts) + s.belt.direction * s.belt.speed_m_s * s.period_s;
+        let v = s.belt.speed_m_s;
+        let lag = if blend_s <= 0.0 { 0.0 } else if t < blend_s { v * t - v * t * t / (2.0 * blend_s) } else { v * blend_s / 2.0 };
+        let drift = s.belt.travel(start_counts, obs.belt_counts) + s.belt.direction * (v * s.period_s - lag);
         let pose = line.pose_at(t, drift);
         let q = match s.arm.nearest(&pose, &self.command) {
             Ok(q) => q,
@@ -696,7 +722,7 @@ impl<'s> TrackingLoop<'s> {
             return self.give_up(target, TargetStatus::Missed { reason: format!("tracking would bring the {part} within {:.1} mm of the {obstacle}", clearance_m * 1e3) }, hw, now);
         }
         self.servo(hw, q)?;
-        let here = Phase::Line { target, stage, line: line.clone(), start_s, start_counts, holding_since };
+        let here = Phase::Line { target, stage, line: line.clone(), start_s, start_counts, holding_since, blend_s };
         if t < line.duration_s() && stage != Stage::Hold {
             return Ok(here);
         }
@@ -705,7 +731,7 @@ impl<'s> TrackingLoop<'s> {
             Stage::Approach => {
                 let down = grasp_now - Vector3::z() * s.press_m;
                 match self.plan_line(&s.tool0_for_tip(&(down + s.belt.direction * s.belt.speed_m_s * s.period_s)), true) {
-                    Ok(line) => Phase::Line { target, stage: Stage::Descend, line, start_s: now, start_counts: obs.belt_counts, holding_since: None },
+                    Ok(line) => Phase::Line { target, stage: Stage::Descend, line, start_s: now, start_counts: obs.belt_counts, holding_since: None, blend_s: 0.0 },
                     Err(e) => return self.give_up(target, TargetStatus::Missed { reason: plan_reason("the descent was refused", &e) }, hw, now),
                 }
             }
@@ -715,15 +741,15 @@ impl<'s> TrackingLoop<'s> {
                 // Hold: a line of no length in the belt's frame.
                 let here_pose = s.arm.forward(&self.command);
                 let hold = CartesianLine { from: here_pose, to: here_pose, drift_m_s: s.belt.direction * s.belt.speed_m_s, scaling: super::arm::trajectory::TimeScaling { duration_s: SEAL_TIMEOUT_S, ramp_s: SEAL_TIMEOUT_S / 2.0 }, dt_s: s.period_s, joints: vec![self.command] };
-                Phase::Line { target, stage: Stage::Hold, line: hold, start_s: now, start_counts: obs.belt_counts, holding_since: Some(now) }
+                Phase::Line { target, stage: Stage::Hold, line: hold, start_s: now, start_counts: obs.belt_counts, holding_since: Some(now), blend_s: 0.0 }
             }
             Stage::Hold => {
                 if obs.cup_sealed {
                     self.targets[target].report.sealed_s = Some(now);
                     let tip = s.tip(&self.command);
-                    let up = Point3::new(tip.x, tip.y, s.belt.origin.z + CARRY_HEIGHT_M) + s.belt.direction * s.belt.speed_m_s * 0.3;
-                    match self.plan_line(&s.tool0_for_tip(&up), false) {
-                        Ok(line) => Phase::Line { target, stage: Stage::Lift, line, start_s: now, start_counts: obs.belt_counts, holding_since: None },
+                    let up = Point3::new(tip.x, tip.y, s.belt.origin.z + CARRY_HEIGHT_M);
+                    match self.plan_line(&s.tool0_for_tip(&up), true) {
+                        Ok(line) => Phase::Line { target, stage: Stage::Lift, line, start_s: now, start_counts: obs.belt_counts, holding_since: None, blend_s: 0.0 },
                         Err(e) => return self.give_up(target, TargetStatus::Failed { reason: plan_reason("the lift was refused", &e) }, hw, now),
                     }
                 } else if now - holding_since.unwrap_or(now) > SEAL_TIMEOUT_S {
@@ -732,8 +758,14 @@ impl<'s> TrackingLoop<'s> {
                     here
                 }
             }
-            Stage::Lift => self.carry(target, now, hw)?,
+            Stage::Lift => self.leave(target, now),
         })
+    }
+
+    /// Give up the belt's speed before carrying the part off.
+    fn leave(&self, target: usize, now: f64) -> Phase {
+        let s = self.setup;
+        Phase::Leave { target, from: s.arm.forward(&self.command), velocity: s.belt.direction * s.belt.speed_m_s, start_s: now, duration_s: (s.belt.speed_m_s / BELT_SPEED_ACCEL_M_S2).max(s.period_s) }
     }
 
     /// After the lift: carry the part to its bin (the cup must still hold it).
@@ -767,11 +799,15 @@ impl<'s> TrackingLoop<'s> {
             Chase::Hold => z_target = bottom,
             Chase::Lift => z_target = (z_target + dz).min(s.belt.origin.z + CARRY_HEIGHT_M),
         }
+        // The chase is in the belt's plane (§2.6: the height is not tracked): the PID drives x and
+        // y on the measured error; the height is commanded straight, at most the tool's speed.
         let goal = Point3::new(grasp.x, grasp.y, z_target);
         let error = goal - tip;
         let max_step = s.cartesian_limits.speed_m_s * s.period_s;
-        let m = pid.update(error, max_step);
-        command += m;
+        let m = pid.update(Vector3::new(error.x, error.y, 0.0), max_step, s.cartesian_limits.accel_m_s2 * s.period_s * s.period_s);
+        command.x += m.x;
+        command.y += m.y;
+        command.z += (z_target - command.z).clamp(-max_step, max_step);
         let pose = s.tool0_for_tip(&command);
         let q = match s.arm.nearest(&pose, &self.command) {
             Ok(q) => q,
@@ -808,7 +844,7 @@ impl<'s> TrackingLoop<'s> {
             }
             Chase::Lift => {
                 if z_target >= s.belt.origin.z + CARRY_HEIGHT_M && error.z.abs() < 0.005 {
-                    return self.carry(target, now, hw);
+                    return Ok(self.leave(target, now));
                 }
             }
         }

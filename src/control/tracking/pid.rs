@@ -1,7 +1,9 @@
 //! The discrete PID of seed 001 eq. 14, per axis: `m_k = Kp·ε_k + Ki·Σⱼ εⱼ + Kd·(ε_k − ε_{k−1})`,
 //! the adjustment of the commanded position for the next period (eq. 11: `P_{n+1} = P_n + m`).
-//! The adjustment is limited to the tool's speed over one period; while it is limited the error
-//! is not integrated (conditional integration), so the chase does not wind up on its way in.
+//! The controller chases in the belt's plane and gives z no error (§2.6).
+//! The adjustment is limited to the tool's speed over one period, and its change from one period
+//! to the next to the tool's acceleration; while it is limited the error is not integrated
+//! (conditional integration), so the chase does not wind up on its way in.
 
 use nalgebra::Vector3;
 
@@ -12,26 +14,33 @@ pub struct Pid {
     gains: [[f64; 3]; 3],
     sum: Vector3<f64>,
     last: Option<Vector3<f64>>,
+    /// The last adjustment.
+    step: Vector3<f64>,
 }
 
 impl Pid {
     /// A PID at rest with gains `[kp, ki, kd]` (each per axis).
     pub fn new(gains: [[f64; 3]; 3]) -> Pid {
-        Pid { gains, sum: Vector3::zeros(), last: None }
+        Pid { gains, sum: Vector3::zeros(), last: None, step: Vector3::zeros() }
     }
 
-    /// The adjustment for error `e` (m), at most `max_step` long (m).
-    pub fn update(&mut self, e: Vector3<f64>, max_step: f64) -> Vector3<f64> {
+    /// The adjustment for error `e` (m): at most `max_step` long (m), and differing from the last
+    /// one by at most `max_change` (m).
+    pub fn update(&mut self, e: Vector3<f64>, max_step: f64, max_change: f64) -> Vector3<f64> {
         let [kp, ki, kd] = self.gains.map(Vector3::from);
         let de = self.last.map_or(Vector3::zeros(), |l| e - l);
         self.last = Some(e);
         let trial = kp.component_mul(&e) + ki.component_mul(&(self.sum + e)) + kd.component_mul(&de);
-        if trial.norm() > max_step {
-            trial * (max_step / trial.norm())
-        } else {
-            self.sum += e;
-            trial
+        let mut m = if trial.norm() > max_step { trial * (max_step / trial.norm()) } else { trial };
+        let change = m - self.step;
+        if change.norm() > max_change {
+            m = self.step + change * (max_change / change.norm());
         }
+        if (m - trial).norm() < 1e-15 {
+            self.sum += e;
+        }
+        self.step = m;
+        m
     }
 }
 
@@ -47,7 +56,7 @@ mod tests {
         (0..periods)
             .map(|_| {
                 let e = target - p;
-                p += pid.update(e, 0.006);
+                p += pid.update(e, 0.006, 1.0);
                 target += v * dt;
                 (target - p).norm()
             })
