@@ -11,7 +11,8 @@
 //! (hull, minimum-area rectangle, enclosing circle, circle and line fits), [`offline`] (the offline
 //! frame measurement), [`mod@locate`] (edge template matching for the online camera), [`skeleton`]
 //! (medial axis split into segments), [`change`] (change detection in a region of attention),
-//! and [`synth`] (exactly known anti-aliased test scenes for tests, benches and accuracy sweeps).
+//! [`stereo`] (depth from a rectified infrared pair by block matching, deprojection, registration
+//! to the colour imager: seed 001 eqs. 5–7), and [`synth`] (exactly known anti-aliased test scenes for tests, benches and accuracy sweeps).
 //!
 //! ```
 //! use celltwin::vision::{analyze, synth::offline_scene, OfflineParams};
@@ -31,6 +32,7 @@ pub mod locate;
 pub mod offline;
 pub mod preprocess;
 pub mod skeleton;
+pub mod stereo;
 pub mod synth;
 
 use std::path::{Path, PathBuf};
