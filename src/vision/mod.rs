@@ -13,7 +13,8 @@
 //! (seed 001's parts on a belt in a colour image: segmentation, centres, angles, template
 //! matching of the types), [`skeleton`]
 //! (medial axis split into segments), [`change`] (change detection in a region of attention),
-//! and [`synth`] (exactly known anti-aliased test scenes for tests, benches and accuracy sweeps).
+//! [`stereo`] (depth from a rectified infrared pair by block matching, deprojection, registration
+//! to the colour imager: seed 001 eqs. 5–7), and [`synth`] (exactly known anti-aliased test scenes for tests, benches and accuracy sweeps).
 //!
 //! ```
 //! use celltwin::vision::{analyze, synth::offline_scene, OfflineParams};
@@ -34,6 +35,7 @@ pub mod offline;
 pub mod parts;
 pub mod preprocess;
 pub mod skeleton;
+pub mod stereo;
 pub mod synth;
 
 use std::path::{Path, PathBuf};
