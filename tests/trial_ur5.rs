@@ -16,7 +16,7 @@ fn scenario(parts: u32) -> Scenario {
 fn a_few_parts_are_picked_into_their_bins_by_conveyor_tracking_and_by_the_pid_chase() {
     let s = scenario(2);
     for strategy in [TrackingStrategy::Conveyor, TrackingStrategy::Pid] {
-        let twin = Ur5Twin::new(&s, Ur5Options { depth: DepthSource::Plane, strategy: Some(strategy) }).unwrap();
+        let twin = Ur5Twin::new(&s, Ur5Options { depth: DepthSource::Stereo, strategy: Some(strategy) }).unwrap();
         let run = twin.run_group(0).unwrap();
         for p in &run.parts {
             let r = &p.record;

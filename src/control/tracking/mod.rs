@@ -28,6 +28,7 @@ use super::arm::{ArmModel, tool_down};
 use crate::port::{ArmIo, ArmObservation};
 use crate::scenario::{FrameModel, ScenarioFile, Segmentation, TrackingStrategy};
 use crate::vision::parts::{Segment, Template};
+use crate::vision::stereo::{StereoMatcher, StereoParams, StereoRig, depth_from_disparity, register_depth};
 use detect::{Detection, Detector, PartSpec};
 use pid::Pid;
 
@@ -101,6 +102,40 @@ impl BeltModel {
     }
 }
 
+/// The RGB-D module's depth as the controller measures it: its stereo pair's nominal geometry
+/// (the data sheet's), the matcher's settings, and where its colour imager sits.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DepthSetup {
+    /// The rectified infrared pair.
+    pub rig: StereoRig,
+    /// Block matching over the module's depth range.
+    pub params: StereoParams,
+    /// The colour imager's frame from the left infrared imager's (the depth frame).
+    pub color_from_ir: Isometry3<f64>,
+    /// The colour frames' size, px.
+    pub color_size: (u32, u32),
+}
+
+impl DepthSetup {
+    /// The module of the scenario's `cameras.rgbd`, as its data sheet gives it.
+    pub fn from_spec(spec: &crate::scenario::RgbdSpec) -> Result<DepthSetup, ControlError> {
+        let [w, h] = spec.ir_resolution_px;
+        let f = spec.ir_focal_px();
+        let rig = StereoRig { intrinsics: crate::calib::PinholeIntrinsics { fx_px: f, fy_px: f, cx_px: (w as f64 - 1.0) / 2.0, cy_px: (h as f64 - 1.0) / 2.0 }, baseline_m: spec.baseline_mm * 1e-3 };
+        let [near, far] = spec.depth_range_mm.map(|v| v * 1e-3);
+        let params = StereoParams::for_depth_range(&rig, near, far)?;
+        let color_from_ir = Isometry3::translation(-spec.color_position_mm[0] * 1e-3, -spec.color_position_mm[1] * 1e-3, -spec.color_position_mm[2] * 1e-3);
+        Ok(DepthSetup { rig, params, color_from_ir, color_size: (spec.color_resolution_px[0], spec.color_resolution_px[1]) })
+    }
+
+    /// The depth measured from an infrared pair, registered to the colour imager.
+    pub fn measure(&self, matcher: &mut StereoMatcher, left: &GrayImage, right: &GrayImage, color: &crate::calib::PinholeIntrinsics) -> Result<detect::ColorDepth, ControlError> {
+        let disparity = matcher.disparity(left, right, &self.params)?;
+        let depth = depth_from_disparity(&disparity, &self.rig);
+        Ok(register_depth(&depth, &self.rig.intrinsics, color, self.color_size, &self.color_from_ir))
+    }
+}
+
 /// The controller's setup: the nominal arm and cell, its calibration, the parts it knows.
 #[derive(Debug, Clone)]
 pub struct TrackingSetup {
@@ -144,6 +179,8 @@ pub struct TrackingSetup {
     pub wait_joints: [f64; 6],
     /// The tool's yaw about the vertical (kept throughout), rad.
     pub tool_yaw_rad: f64,
+    /// The module's depth measurement.
+    pub depth: DepthSetup,
 }
 
 impl TrackingSetup {
@@ -216,6 +253,7 @@ impl TrackingSetup {
             cartesian_limits,
             wait_joints: [0.0; 6],
             tool_yaw_rad,
+            depth: DepthSetup::from_spec(rgbd)?,
         };
         setup.wait_joints = setup.wait_pose(t.wait_mm * 1e-3, t.camera_height_mm * 1e-3)?;
         Ok(setup)
@@ -411,12 +449,14 @@ pub struct TrackingLoop<'s> {
     started: bool,
     /// Wall-clock spent in vision (detection), s (not part of any record).
     pub vision_wall_s: f64,
+    /// The stereo matcher's scratch memory.
+    matcher: StereoMatcher,
 }
 
 impl<'s> TrackingLoop<'s> {
     /// A loop with nothing detected yet; its first step sends the arm to the waiting pose.
     pub fn new(setup: &'s TrackingSetup) -> TrackingLoop<'s> {
-        TrackingLoop { setup, phase: Phase::Waiting, targets: Vec::new(), command: setup.wait_joints, next_tick_s: 0.0, next_poll_s: 0.0, started: false, vision_wall_s: 0.0 }
+        TrackingLoop { setup, phase: Phase::Waiting, targets: Vec::new(), command: setup.wait_joints, next_tick_s: 0.0, next_poll_s: 0.0, started: false, vision_wall_s: 0.0, matcher: StereoMatcher::default() }
     }
 
     /// Every detected part's report so far, in detection order.
@@ -563,7 +603,10 @@ impl<'s> TrackingLoop<'s> {
         if !fresh.is_empty() {
             // The module's full exposure (colour and the infrared pair) of the part in view.
             let shot = hw.capture_rgbd(true)?;
-            let depth = self.measure_depth(&shot);
+            let depth = match (&shot.ir, s.detector.depth) {
+                (Some((left, right)), detect::DepthSource::Stereo) => Some(s.depth.measure(&mut self.matcher, left, right, &s.detector.color)?),
+                _ => None,
+            };
             let (found, _rejected) = s.detector.locate(&fresh, &camera, depth.as_ref());
             for d in found {
                 let p = |v: &Point3<f64>| [v.x * 1e3, v.y * 1e3, v.z * 1e3];
@@ -590,11 +633,6 @@ impl<'s> TrackingLoop<'s> {
         }
         self.vision_wall_s += started.elapsed().as_secs_f64();
         Ok(())
-    }
-
-    /// The depth map registered to the colour imager, measured from the shot's infrared pair.
-    fn measure_depth(&self, _shot: &RgbdShot) -> Option<detect::ColorDepth> {
-        None
     }
 
     /// Where a target's outline centre is now, by the belt encoder.
