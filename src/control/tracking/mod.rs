@@ -535,7 +535,7 @@ impl<'s> TrackingLoop<'s> {
             }
             Phase::Line { target, stage, line, start_s, start_counts, holding_since, blend_s } => self.line_tick(target, stage, line, start_s, start_counts, holding_since, blend_s, obs, hw)?,
             Phase::Leave { target, from, velocity, start_s, duration_s } => {
-                let t = (now - start_s + s.period_s).min(duration_s);
+                let t = (now - start_s).min(duration_s);
                 let pose = Isometry3::from_parts(Translation3::from(from.translation.vector + velocity * (t - t * t / (2.0 * duration_s))), from.rotation);
                 match s.arm.nearest(&pose, &self.command) {
                     Ok(q) => self.servo(hw, q)?,
@@ -672,7 +672,8 @@ impl<'s> TrackingLoop<'s> {
                     // The frame's motion is taken up over `blend` from rest: the tool ends the
                     // approach half a blend's travel behind the frame, so aim that far ahead.
                     let blend = s.belt.speed_m_s / BELT_SPEED_ACCEL_M_S2;
-                    let hover = grasp + Vector3::z() * (s.hover_m + s.press_m) + s.belt.direction * s.belt.speed_m_s * blend / 2.0;
+                    // The line's frame is anchored a period ahead, where the last command was headed.
+                    let hover = grasp + Vector3::z() * (s.hover_m + s.press_m) + s.belt.direction * s.belt.speed_m_s * (blend / 2.0 + s.period_s);
                     match self.plan_line(&s.tool0_for_tip(&hover), true) {
                         Ok(line) => {
                             let end_along = s.belt.along(&grasp) + s.belt.speed_m_s * line.duration_s();
@@ -744,13 +745,14 @@ impl<'s> TrackingLoop<'s> {
     fn line_tick(&mut self, target: usize, stage: Stage, line: CartesianLine, start_s: f64, start_counts: i64, holding_since: Option<f64>, blend_s: f64, obs: &ArmObservation, hw: &mut dyn ArmHardware) -> Result<Phase, ControlError> {
         let s = self.setup;
         let now = obs.time_s;
-        // The command for the end of this period: the line's pose then, the frame moved by the
-        // encoder's travel so far and the nominal speed over the coming period, less what the
+        // The command for the end of this period. A line starts where the last command was headed
+        // (a period after its start) and its frame is anchored there: the line's pose `t` after
+        // that, the frame moved as far as the encoder has counted since the start, less what the
         // blend has not yet taken up (v·t − v·t²/2T before T, v·T/2 after).
-        let t = now - start_s + s.period_s;
+        let t = now - start_s;
         let v = s.belt.speed_m_s;
         let lag = if blend_s <= 0.0 { 0.0 } else if t < blend_s { v * t - v * t * t / (2.0 * blend_s) } else { v * blend_s / 2.0 };
-        let drift = s.belt.travel(start_counts, obs.belt_counts) + s.belt.direction * (v * s.period_s - lag);
+        let drift = s.belt.travel(start_counts, obs.belt_counts) - s.belt.direction * lag;
         let pose = line.pose_at(t, drift);
         let q = match s.arm.nearest(&pose, &self.command) {
             Ok(q) => q,
