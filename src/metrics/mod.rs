@@ -1,5 +1,8 @@
 //! Metrics over a run's trials: success rate, place error, vision error, cycle time and the
-//! wall-clock split by stage, and the acceptance check against the scenario's thresholds.
+//! wall-clock split by stage, and the acceptance check against the scenario's thresholds; the
+//! UR5 conveyor cell's in [`ur5`].
+
+pub mod ur5;
 
 use std::collections::BTreeMap;
 

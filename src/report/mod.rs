@@ -2,6 +2,7 @@
 //! base64 data URIs, no network) with per grid point success rates and error statistics, plots,
 //! the failures by class with their renders, and the scenarios' text.
 
+pub mod plot;
 mod svg;
 
 use std::collections::BTreeMap;

@@ -768,11 +768,17 @@ pub struct Acceptance {
     pub max_place_error_mm: f64,
     /// Maximum angle error over the successful trials, degrees.
     pub max_place_error_deg: f64,
+    /// A UR5 cell's largest detection error (detected minus true part centre in the plane, at
+    /// the exposure), mm.
+    pub max_detection_error_mm: f64,
+    /// A UR5 cell's largest tracking error at the grasp (the cup's centre against the part's
+    /// grasp point in the plane when the valve opens), mm.
+    pub max_tracking_error_mm: f64,
 }
 
 impl Default for Acceptance {
     fn default() -> Self {
-        Acceptance { min_success_rate: 0.99, place_tolerance_mm: 1.5, place_tolerance_deg: 0.5, max_place_error_mm: 0.5, max_place_error_deg: 0.2 }
+        Acceptance { min_success_rate: 0.99, place_tolerance_mm: 1.5, place_tolerance_deg: 0.5, max_place_error_mm: 0.5, max_place_error_deg: 0.2, max_detection_error_mm: 0.5, max_tracking_error_mm: 1.0 }
     }
 }
 
@@ -1021,6 +1027,8 @@ fn validate(src: &SourceText, s: &ScenarioFile) -> Result<(), InputError> {
     check_positive(src, "acceptance.place_tolerance_deg", a.place_tolerance_deg)?;
     check_positive(src, "acceptance.max_place_error_mm", a.max_place_error_mm)?;
     check_positive(src, "acceptance.max_place_error_deg", a.max_place_error_deg)?;
+    check_positive(src, "acceptance.max_detection_error_mm", a.max_detection_error_mm)?;
+    check_positive(src, "acceptance.max_tracking_error_mm", a.max_tracking_error_mm)?;
     Ok(())
 }
 

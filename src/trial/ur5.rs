@@ -13,20 +13,21 @@
 use std::collections::HashMap;
 use std::time::Instant;
 
-use image::RgbImage;
+use image::{Rgb, RgbImage};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use super::imaging::Imaging;
+use super::imaging::{Imaging, project_outline};
+use super::overlay::polyline;
 use super::{TrialError, calibrate, stream};
 use crate::calib::PinholeIntrinsics;
 use crate::control::ControlError;
 use crate::control::tracking::detect::DepthSource;
 use crate::control::tracking::{RgbdShot, RgbdSource, TargetReport, TargetStatus, TrackingLoop, TrackingSetup};
 use crate::port::{ArmIo, ArmObservation, CommandError};
-use crate::render::{ColorInstance, ColorScene, RendererPool, RgbdCamera, RingLight};
+use crate::render::{Camera, ColorInstance, ColorScene, RendererPool, RgbdCamera, RingLight};
 use crate::scenario::{CameraSpec, Mount, Scenario, TrackingStrategy};
 use crate::world::{FrameId, World};
 
@@ -239,8 +240,13 @@ impl Ur5Twin {
                 pipeline: report,
                 tracking_trace: traces.remove(&j).unwrap_or_default(),
                 belt_clear_s: end_s - first_spawn,
+                belt_run: first,
             };
-            let frame = if record.outcome.class == PartClass::Success { None } else { record.pipeline.as_ref().and_then(|r| exposures.iter().find(|e| e.time_s == r.detected_s)).and_then(|e| e.color.clone()) };
+            let frame = if record.outcome.class == PartClass::Success {
+                None
+            } else {
+                record.pipeline.as_ref().and_then(|r| exposures.iter().find(|e| e.time_s == r.detected_s)).map(|e| self.annotate(e, p, record.pipeline.as_ref()))
+            };
             runs.push(PartRun { record, frame });
         }
         Ok(BeltRun {
@@ -248,6 +254,23 @@ impl Ur5Twin {
             wall: BeltWall { physics_s, render_s, vision_s: control.vision_wall_s, total_s: wall_s },
             simulated_s: end_s,
         })
+    }
+
+    /// A detection's colour frame with the part's true outline (green) and, where the pipeline
+    /// detected it, the outline at the detected pose and type (red).
+    fn annotate(&self, e: &Exposure, p: &PartState, report: Option<&TargetReport>) -> RgbImage {
+        let mut img = e.color.clone();
+        let base = self.base_in_cell();
+        if let Some((_, pose)) = e.parts.iter().find(|(id, _)| *id == p.id) {
+            polyline(&mut img, &project_outline(&e.camera, &self.scenario.frames[p.model], &(base * pose)), true, Rgb([40, 220, 40]));
+        }
+        if let Some(r) = report {
+            let c = r.centre_base_mm.map(|v| v * 1e-3);
+            let model = &self.scenario.frames[r.type_index];
+            let detected = base * Isometry3::new(Vector3::new(c[0], c[1], c[2] - model.thickness_m), Vector3::z() * r.yaw_deg.to_radians());
+            polyline(&mut img, &project_outline(&e.camera, model, &detected), true, Rgb([255, 40, 40]));
+        }
+        img
     }
 
     /// The nominal base pose in the cell (the scenario's).
@@ -355,12 +378,13 @@ impl PartState {
     }
 }
 
-/// One detection exposure: its time, the colour frame, the truth of every part then (their
-/// frame-local origins in the robot's base frame).
+/// One detection exposure: its time, the colour frame, the colour imager's true pose, the truth
+/// of every part then (their frame-local origins in the robot's base frame).
 #[derive(Debug, Clone)]
 struct Exposure {
     time_s: f64,
-    color: Option<RgbImage>,
+    color: RgbImage,
+    camera: Camera,
     parts: Vec<(FrameId, Isometry3<f64>)>,
 }
 
@@ -419,7 +443,7 @@ impl RgbdSource for BeltCell<'_> {
             // The truth at this exposure, in the base frame, for scoring the detections.
             let to_base = twin.base_in_cell().inverse();
             let parts = truth.frames.iter().map(|f| (f.id, to_base * f.pose)).collect();
-            self.exposures.push(Exposure { time_s: truth.time_s, color: Some(f.color.clone()), parts });
+            self.exposures.push(Exposure { time_s: truth.time_s, color: f.color.clone(), camera: twin.rgbd.color_camera(&module), parts });
             RgbdShot { color: f.color, ir: Some((f.ir_left, f.ir_right)) }
         } else {
             let camera = twin.rgbd.color_camera(&module);
@@ -554,14 +578,18 @@ pub struct PartRecord {
     pub tracking_trace: Vec<[f64; 3]>,
     /// The belt run's time to clear the belt (first part on it to the last one resolved), s.
     pub belt_clear_s: f64,
+    /// The first trial of its belt run.
+    pub belt_run: u64,
 }
 
-/// A finished part: its record and, for a failure, the colour frame it was detected in.
+
+/// A finished part: its record and, for a failure, the colour frame it was detected in, with
+/// the part's true outline (green) and the detected one (red) drawn over it.
 #[derive(Debug, Clone)]
 pub struct PartRun {
     /// The record.
     pub record: PartRecord,
-    /// The detection's colour frame (failures only).
+    /// The detection's annotated colour frame (failures only).
     pub frame: Option<RgbImage>,
 }
 
