@@ -274,9 +274,9 @@ impl Default for RgbdSpec {
             projector_position_mm: [25.0, 0.0, 0.0],
             projector_fov_deg: [86.0, 57.0],
             projector_dots: 20_000,
-            projector_intensity: 0.5,
+            projector_intensity: 1.0,
             working_distance_mm: 400.0,
-            depth_range_mm: [200.0, 1300.0],
+            depth_range_mm: [200.0, 1000.0],
             mount_mm: [0.0, -70.0, 35.0],
             mount_rpy_deg: [0.0, 0.0, 0.0],
         }

@@ -16,7 +16,10 @@
 //! would lie left of the right image, are holes too. Last, small islands of matched pixels
 //! (speckles: fewer than `max_speckle_px` pixels whose 4-neighbours' disparities differ by at most
 //! `speckle_range_px`) are removed: isolated false matches, where a window's texture happened to
-//! fit elsewhere, come in such islands, while a surface gives a large connected region.
+//! fit elsewhere, come in such islands, while a surface gives a large connected region. Before
+//! that, matched pixels within a window radius of a clearly farther surface are cleared
+//! (`edge_step_px`): there a window straddling the depth step gives the far surface's pixels the
+//! near one's disparity, which the left–right check cannot see, as both views agree on it.
 //!
 //! Conventions: pixel (0, 0) is the centre of the top-left pixel; a left pixel at column u with
 //! disparity d matches the right image at column u − d; disparity and depth images are `f32`,
@@ -79,6 +82,12 @@ pub struct StereoParams {
     /// The largest difference between a pixel's disparity and its match's own best disparity in
     /// the right image, px.
     pub max_lr_difference: u32,
+    /// Near a depth step, a window that straddles it takes the near surface's disparity for pixels
+    /// of the far one (up to the window radius beside the step): so every matched pixel is cleared
+    /// that lies within the window radius of a pixel more than this much smaller in disparity
+    /// along its row or column, where along the row a run of holes (the band beside a near surface
+    /// that the right imager cannot see) stands for the matched pixel beyond it, px; 0: none.
+    pub edge_step_px: f32,
     /// Connected regions of matched pixels smaller than this are removed (0: none), pixels.
     pub max_speckle_px: u32,
     /// Largest disparity step between 4-neighbours of one region, px.
@@ -86,9 +95,19 @@ pub struct StereoParams {
 }
 
 impl Default for StereoParams {
-    /// The window of the default RGB-D camera (848 × 480, f = 446.8 px, 50 mm) over 0.2–1.3 m.
+    /// The window of the default RGB-D camera (848 × 480, f = 446.8 px, 50 mm) over 0.2–1.0 m.
     fn default() -> Self {
-        StereoParams { min_disparity: 17, num_disparities: 96, window_radius: 3, uniqueness: 0.15, min_texture: 3.0, max_lr_difference: 1, max_speckle_px: 50, speckle_range_px: 1.0 }
+        StereoParams {
+            min_disparity: 21,
+            num_disparities: 96,
+            window_radius: 3,
+            uniqueness: 0.15,
+            min_texture: 3.0,
+            max_lr_difference: 1,
+            edge_step_px: 2.0,
+            max_speckle_px: 50,
+            speckle_range_px: 1.0,
+        }
     }
 }
 
@@ -100,8 +119,10 @@ impl StereoParams {
         if !(near_m > 0.0 && near_m < far_m && far_m.is_finite()) {
             return Err(bad());
         }
-        let min_disparity = rig.disparity_px(far_m).floor().max(1.0) as u32;
-        let max_disparity = rig.disparity_px(near_m).ceil() as u32;
+        // A winner on the window's first or last disparity is refused (the surface may lie beyond
+        // it), so the window reaches one disparity past each end of the range.
+        let min_disparity = (rig.disparity_px(far_m).floor() as u32).saturating_sub(1).max(1);
+        let max_disparity = rig.disparity_px(near_m).ceil() as u32 + 1;
         let count = (max_disparity + 1 - min_disparity).div_ceil(16) * 16;
         if count > MAX_DISPARITIES {
             return Err(bad());
@@ -125,6 +146,9 @@ impl StereoParams {
         }
         if !(self.min_texture >= 0.0 && self.min_texture.is_finite()) {
             return bad("min_texture", self.min_texture.to_string(), "a finite number >= 0");
+        }
+        if !(self.edge_step_px >= 0.0 && self.edge_step_px.is_finite()) {
+            return bad("edge_step_px", self.edge_step_px.to_string(), "a finite number >= 0");
         }
         if !(self.speckle_range_px >= 0.0 && self.speckle_range_px.is_finite()) {
             return bad("speckle_range_px", self.speckle_range_px.to_string(), "a finite number >= 0");
@@ -154,6 +178,10 @@ pub struct StereoMatcher {
     winners: Vec<Option<(u32, f32)>>,
     /// Integral image of the left image's absolute horizontal gradient.
     texture: Vec<u32>,
+    /// Clearing beside depth steps: the lowest disparity near each pixel, and one row's holes
+    /// bridged from the left and from the right.
+    lowest: Vec<f32>,
+    bridged: Vec<f32>,
     /// Speckle removal: each pixel's parent in the union–find forest, each root's region size.
     parent: Vec<u32>,
     region_size: Vec<u32>,
@@ -212,6 +240,7 @@ impl StereoMatcher {
         self.right_best.resize(w + dims.d0 + n, u32::MAX);
         self.winners.resize(w, None);
         self.match_rows(left, right, params, dims, &mut out);
+        self.clear_beside_steps(&mut out, dims.r, params.edge_step_px);
         self.remove_speckles(&mut out, params.max_speckle_px as usize, params.speckle_range_px);
         Ok(out)
     }
@@ -244,6 +273,56 @@ impl StereoMatcher {
                 if back.abs_diff(d) <= params.max_lr_difference {
                     row[x] = sub;
                 }
+            }
+        }
+    }
+
+    /// Clear the matched pixels within `r` of a pixel whose disparity is more than `step` smaller
+    /// along their row or column; along the row, a run of holes counts as the matched pixel on its
+    /// far side (see [`StereoParams::edge_step_px`]).
+    fn clear_beside_steps(&mut self, disparity: &mut DisparityImage, r: usize, step: f32) {
+        if step <= 0.0 {
+            return;
+        }
+        let (w, h) = (disparity.width() as usize, disparity.height() as usize);
+        let d: &mut [f32] = disparity.as_mut();
+        let (lowest, bridged) = (&mut self.lowest, &mut self.bridged);
+        lowest.clear();
+        lowest.resize(w * h, f32::INFINITY);
+        bridged.resize(2 * w, f32::INFINITY);
+        for y in 0..h {
+            let row = &d[y * w..(y + 1) * w];
+            // Each hole takes the disparity of the nearest matched pixel before it (`from_left`)
+            // and after it (`from_right`) along the row; none: infinity.
+            let (from_left, from_right) = bridged.split_at_mut(w);
+            let mut last = f32::INFINITY;
+            for (b, &v) in from_left.iter_mut().zip(row) {
+                last = if v > 0.0 { v } else { last };
+                *b = last;
+            }
+            last = f32::INFINITY;
+            for (b, &v) in from_right.iter_mut().zip(row).rev() {
+                last = if v > 0.0 { v } else { last };
+                *b = last;
+            }
+            let out = &mut lowest[y * w..(y + 1) * w];
+            for (x, m) in out.iter_mut().enumerate() {
+                let before = from_left[x.saturating_sub(r)..=x].iter().fold(f32::INFINITY, |a, &b| a.min(b));
+                let after = from_right[x..(x + r + 1).min(w)].iter().fold(f32::INFINITY, |a, &b| a.min(b));
+                *m = before.min(after);
+            }
+        }
+        for y in 0..h {
+            let out = &mut lowest[y * w..(y + 1) * w];
+            for yy in y.saturating_sub(r)..(y + r + 1).min(h) {
+                for (m, &v) in out.iter_mut().zip(&d[yy * w..(yy + 1) * w]) {
+                    *m = m.min(if v > 0.0 { v } else { f32::INFINITY });
+                }
+            }
+        }
+        for (v, &m) in d.iter_mut().zip(lowest.iter()) {
+            if *v > 0.0 && m < *v - step {
+                *v = 0.0;
             }
         }
     }
@@ -860,7 +939,7 @@ mod tests {
     #[test]
     fn the_disparity_window_of_a_depth_range_and_bad_parameters() {
         let rig = StereoRig { intrinsics: PinholeIntrinsics { fx_px: 424.0 / 43.5f64.to_radians().tan(), fy_px: 446.8, cx_px: 423.5, cy_px: 239.5 }, baseline_m: 0.05 };
-        let p = StereoParams::for_depth_range(&rig, 0.2, 1.3).unwrap();
+        let p = StereoParams::for_depth_range(&rig, 0.2, 1.0).unwrap();
         assert_eq!((p.min_disparity, p.num_disparities), (StereoParams::default().min_disparity, StereoParams::default().num_disparities));
         assert!(StereoParams::for_depth_range(&rig, 0.05, 1.3).is_err(), "more than 256 disparities");
         let img = GrayImage::new(100, 50);
