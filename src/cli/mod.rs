@@ -13,6 +13,7 @@ mod progress;
 mod render;
 mod report;
 mod run;
+mod run_ur5;
 mod sweep;
 
 use clap::{Parser, Subcommand};

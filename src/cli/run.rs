@@ -10,7 +10,7 @@ use std::time::Instant;
 
 use anyhow::Context;
 use celltwin::metrics::{Stats, Summary, summarise};
-use celltwin::scenario::Scenario;
+use celltwin::scenario::{CellKind, Scenario, TrackingStrategy};
 use celltwin::control::{Compensation, LocateMethod};
 use celltwin::trial::{OutcomeClass, PipelineOptions, Twin, overlay};
 
@@ -50,6 +50,19 @@ pub struct RunArgs {
     /// No progress (and no failed-trial notes) on stderr.
     #[arg(long, short = 'q')]
     pub quiet: bool,
+    /// A UR5 conveyor scenario's tracking strategy instead of its `tracking.strategy`: `pid`
+    /// (seed 001's PID chase) or `conveyor` (conveyor tracking on the belt encoder).
+    #[arg(long, value_enum)]
+    pub strategy: Option<StrategyArg>,
+}
+
+/// `--strategy` values.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum StrategyArg {
+    /// Seed 001's PID chase.
+    Pid,
+    /// Conveyor tracking.
+    Conveyor,
 }
 
 /// `--locate` values.
@@ -99,6 +112,20 @@ pub fn run(args: &RunArgs) -> anyhow::Result<i32> {
     if let Some(seed) = args.seed {
         scenario.spec.seed = seed;
     }
+    if scenario.spec.cell == CellKind::Ur5 {
+        let strategy = args.strategy.map(|s| match s {
+            StrategyArg::Pid => TrackingStrategy::Pid,
+            StrategyArg::Conveyor => TrackingStrategy::Conveyor,
+        });
+        let summary = super::run_ur5::run_ur5(&scenario, strategy, &args.out, args.quiet)?;
+        if args.json {
+            println!("{}", serde_json::to_string_pretty(&summary)?);
+        } else {
+            super::run_ur5::print_table(&summary, &args.out);
+        }
+        return Ok(if summary.acceptance.met { 0 } else { 1 });
+    }
+    anyhow::ensure!(args.strategy.is_none(), "--strategy is for a UR5 scenario (cell = \"ur5\"); `{}` is a {:?} cell", scenario.spec.name, scenario.spec.cell);
     let summary = run_scenario(&scenario, args.options(), &args.out, args.quiet, args.stability)?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&summary)?);

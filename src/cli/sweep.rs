@@ -48,6 +48,15 @@ pub struct SweepArgs {
 /// Plan the grid, run this shard's trials, summarise; exit 1 when an acceptance is not met.
 pub fn run(args: &SweepArgs) -> anyhow::Result<i32> {
     let sources = args.scenarios.iter().map(|p| ScenarioSource::read(p)).collect::<Result<Vec<_>, _>>()?;
+    for path in &args.scenarios {
+        let scenario = celltwin::scenario::Scenario::load(path)?;
+        anyhow::ensure!(
+            scenario.spec.cell != celltwin::scenario::CellKind::Ur5,
+            "{}: a UR5 conveyor scenario (cell = \"ur5\"); sweep runs gantry scenarios only so far: run it with `celltwin run {}`",
+            path.display(),
+            path.display()
+        );
+    }
     let axes = args.set.iter().map(|s| s.parse::<Axis>()).collect::<Result<Vec<_>, _>>()?;
     let plan = Plan::new(sources, axes, args.seeds)?;
     let shard = match (&args.shard, args.shard_from_env) {

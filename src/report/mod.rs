@@ -4,6 +4,7 @@
 
 pub mod plot;
 mod svg;
+pub mod ur5;
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;

@@ -961,7 +961,7 @@ fn validate(src: &SourceText, s: &ScenarioFile) -> Result<(), InputError> {
     if !(1..=4).contains(&s.render.supersample) {
         return Err(src.invalid("render.supersample", format!("{}", s.render.supersample), "1, 2, 3 or 4"));
     }
-    check_range(src, "conveyor.speed_mm_s", s.conveyor.speed_mm_s, 0.0, 100.0)?;
+    check_range(src, "conveyor.speed_mm_s", s.conveyor.speed_mm_s, 0.0, 500.0)?;
     check_range(src, "conveyor.direction_deg", s.conveyor.direction_deg, -360.0, 360.0)?;
     check_positive(src, "conveyor.width_mm", s.conveyor.width_mm)?;
     check_positive(src, "conveyor.length_mm", s.conveyor.length_mm)?;
