@@ -2,7 +2,9 @@
 //! base64 data URIs, no network) with per grid point success rates and error statistics, plots,
 //! the failures by class with their renders, and the scenarios' text.
 
+pub mod plot;
 mod svg;
+pub mod ur5;
 pub mod verdict;
 
 use std::collections::BTreeMap;

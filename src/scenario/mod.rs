@@ -83,6 +83,12 @@ pub struct ScenarioFile {
     /// The UR5 arm (seed 001).
     #[serde(default)]
     pub ur5: Ur5,
+    /// The parts riding the belt of a UR5 cell (seed 001 §3), one type per frame model.
+    #[serde(default)]
+    pub parts: Parts,
+    /// How a UR5 cell tracks and grasps parts on the moving belt (seed 001 §2.6).
+    #[serde(default)]
+    pub tracking: Tracking,
     /// How the cell's calibrations are performed in the twin.
     #[serde(default)]
     pub calibration: Calibration,
@@ -189,7 +195,7 @@ impl CameraSpec {
     }
 }
 
-/// The online and offline cameras.
+/// The cell's cameras: seed 000's online and offline cameras, seed 001's RGB-D camera.
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Cameras {
@@ -198,6 +204,109 @@ pub struct Cameras {
     pub offline: CameraSpec,
     /// The online camera on the gantry's tool (720×540, 6.9 µm, 50 mm lens).
     pub online: CameraSpec,
+    /// The UR5's eye-in-hand RGB-D camera (seed 001 §2.4, a RealSense D435i).
+    pub rgbd: RgbdSpec,
+}
+
+/// An active stereo RGB-D camera as its data sheet gives it (seed 001 §2.4: a RealSense D435i):
+/// two infrared imagers on a horizontal baseline with a dot projector between them, and a colour
+/// imager beside them, in one module. The module frame is the left IR imager's (OpenCV axes: x
+/// right, y down, z along the optical axis), as the D435i's depth frame; the right imager sits at
+/// `+baseline_mm` along x and the others where their `_position_mm` say, all looking along z.
+/// Defaults: the D435i's depth stream at 848 × 480 (the D435's best depth resolution: 87° × 58°
+/// field of view, 50 mm baseline, 30 fps) and its colour stream at 640 × 480 (a 4:3 crop of the
+/// 1920 × 1080 sensor's 69° × 42°: 54.5° × 42°).
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RgbdSpec {
+    /// Depth (IR) stream resolution, `[width, height]` px.
+    pub ir_resolution_px: [u32; 2],
+    /// Horizontal field of view of the IR imagers at that resolution, degrees (square pixels,
+    /// principal point at the image centre).
+    pub ir_hfov_deg: f64,
+    /// Distance between the two IR imagers' centres, mm.
+    pub baseline_mm: f64,
+    /// IR sensor noise, σ in grey levels.
+    pub ir_noise_sigma: f64,
+    /// IR exposure × gain.
+    pub ir_gain: f64,
+    /// Uniform ambient infrared (room light through the IR-pass filters), fraction of full scale
+    /// on a white surface.
+    pub ir_ambient: f64,
+    /// Colour stream resolution, `[width, height]` px.
+    pub color_resolution_px: [u32; 2],
+    /// Horizontal field of view of the colour imager at that resolution, degrees.
+    pub color_hfov_deg: f64,
+    /// Colour imager centre in the module frame, mm.
+    pub color_position_mm: [f64; 3],
+    /// Colour sensor noise, σ in grey levels per channel.
+    pub color_noise_sigma: f64,
+    /// Colour exposure × gain.
+    pub color_gain: f64,
+    /// Whether the IR dot projector is on (the D435i's laser emitter).
+    pub projector: bool,
+    /// Projector centre in the module frame, mm.
+    pub projector_position_mm: [f64; 3],
+    /// Projector field of view, `[horizontal, vertical]` degrees.
+    pub projector_fov_deg: [f64; 2],
+    /// Number of dots the projector casts over its field of view.
+    pub projector_dots: u32,
+    /// A dot's peak irradiance on a white surface facing the projector at `working_distance_mm`,
+    /// fraction of full scale; it falls off with the squared distance.
+    pub projector_intensity: f64,
+    /// The distance the projector's intensity is given at, mm.
+    pub working_distance_mm: f64,
+    /// The depth range the stereo matcher searches (its disparity window), `[near, far]` mm.
+    pub depth_range_mm: [f64; 2],
+    /// Nominal mount: the module frame's origin in the UR5's tool0 frame, mm.
+    pub mount_mm: [f64; 3],
+    /// Nominal mount: the module frame's rotation in tool0, `[rx, ry, rz]` degrees with
+    /// R = Rz·Ry·Rx.
+    pub mount_rpy_deg: [f64; 3],
+}
+
+impl Default for RgbdSpec {
+    fn default() -> Self {
+        RgbdSpec {
+            ir_resolution_px: [848, 480],
+            ir_hfov_deg: 87.0,
+            baseline_mm: 50.0,
+            ir_noise_sigma: 2.0,
+            ir_gain: 1.0,
+            ir_ambient: 0.1,
+            color_resolution_px: [640, 480],
+            color_hfov_deg: 54.5,
+            color_position_mm: [-15.0, 0.0, 0.0],
+            color_noise_sigma: 2.0,
+            color_gain: 1.0,
+            projector: true,
+            projector_position_mm: [25.0, 0.0, 0.0],
+            projector_fov_deg: [86.0, 57.0],
+            projector_dots: 20_000,
+            projector_intensity: 1.0,
+            working_distance_mm: 400.0,
+            depth_range_mm: [200.0, 1000.0],
+            mount_mm: [0.0, -70.0, 35.0],
+            mount_rpy_deg: [0.0, 0.0, 0.0],
+        }
+    }
+}
+
+impl RgbdSpec {
+    /// Focal length of the IR imagers, px.
+    pub fn ir_focal_px(&self) -> f64 {
+        focal_from_hfov(self.ir_resolution_px[0], self.ir_hfov_deg)
+    }
+
+    /// Focal length of the colour imager, px.
+    pub fn color_focal_px(&self) -> f64 {
+        focal_from_hfov(self.color_resolution_px[0], self.color_hfov_deg)
+    }
+}
+
+/// The focal length (px) of a pinhole `width_px` wide whose horizontal field of view is `hfov_deg`.
+fn focal_from_hfov(width_px: u32, hfov_deg: f64) -> f64 {
+    width_px as f64 / 2.0 / (hfov_deg.to_radians() / 2.0).tan()
 }
 
 impl Default for Cameras {
@@ -233,6 +342,7 @@ impl Default for Cameras {
                 gain: 1.0,
                 defocus_px: 0.0,
             },
+            rgbd: RgbdSpec::default(),
         }
     }
 }
@@ -253,11 +363,38 @@ pub struct Light {
     pub pallet_albedo: f64,
     /// Albedo of the belt and the background.
     pub belt_albedo: f64,
+    /// The frame's colour for colour cameras: red, green, blue albedo (0–1 each); grey
+    /// (`frame_albedo` in every channel) when absent.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub frame_rgb: Option<[f64; 3]>,
+    /// The pallet's colour; grey (`pallet_albedo`) when absent.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pallet_rgb: Option<[f64; 3]>,
+    /// The belt's colour; grey (`belt_albedo`) when absent.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub belt_rgb: Option<[f64; 3]>,
 }
 
 impl Default for Light {
     fn default() -> Self {
-        Light { ring_intensity: 1.0, ring_radius_mm: 37.0, ambient: 0.05, frame_albedo: 0.8, pallet_albedo: 0.3, belt_albedo: 0.12 }
+        Light { ring_intensity: 1.0, ring_radius_mm: 37.0, ambient: 0.05, frame_albedo: 0.8, pallet_albedo: 0.3, belt_albedo: 0.12, frame_rgb: None, pallet_rgb: None, belt_rgb: None }
+    }
+}
+
+impl Light {
+    /// The frame's red, green, blue albedo (`frame_rgb`, else grey).
+    pub fn frame_color(&self) -> [f64; 3] {
+        self.frame_rgb.unwrap_or([self.frame_albedo; 3])
+    }
+
+    /// The pallet's red, green, blue albedo (`pallet_rgb`, else grey).
+    pub fn pallet_color(&self) -> [f64; 3] {
+        self.pallet_rgb.unwrap_or([self.pallet_albedo; 3])
+    }
+
+    /// The belt's red, green, blue albedo (`belt_rgb`, else grey).
+    pub fn belt_color(&self) -> [f64; 3] {
+        self.belt_rgb.unwrap_or([self.belt_albedo; 3])
     }
 }
 
@@ -324,11 +461,13 @@ pub struct Conveyor {
     pub width_mm: f64,
     /// Belt length, mm.
     pub length_mm: f64,
+    /// The belt encoder's resolution: belt travel per count, mm.
+    pub encoder_mm_per_count: f64,
 }
 
 impl Default for Conveyor {
     fn default() -> Self {
-        Conveyor { speed_mm_s: 40.0, direction_deg: 0.0, width_mm: 200.0, length_mm: 1600.0 }
+        Conveyor { speed_mm_s: 40.0, direction_deg: 0.0, width_mm: 200.0, length_mm: 1600.0, encoder_mm_per_count: 0.01 }
     }
 }
 
@@ -430,7 +569,7 @@ impl Default for Suction {
     }
 }
 
-/// The UR5 arm of seed 001.
+/// The UR5 arm of seed 001 and its tool.
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Ur5 {
@@ -440,11 +579,149 @@ pub struct Ur5 {
     pub base_mm: [f64; 3],
     /// Base rotation about z, degrees.
     pub base_yaw_deg: f64,
+    /// The true arm's link lengths and offsets (the URDF joint origins) differ from the data
+    /// sheet's by a seeded draw within ± this, mm: the pipeline plans with the data sheet.
+    pub link_error_mm: f64,
+    /// The planner's joint speed limit, deg/s.
+    pub joint_speed_deg_s: f64,
+    /// The planner's joint acceleration limit, deg/s².
+    pub joint_accel_deg_s2: f64,
+    /// The planner's tool speed limit, mm/s.
+    pub tool_speed_mm_s: f64,
+    /// The planner's tool acceleration limit, mm/s².
+    pub tool_accel_mm_s2: f64,
+    /// The suction cup's lip below tool0 along the tool's axis, mm.
+    pub tool_length_mm: f64,
+    /// The suction cup's radius, mm.
+    pub cup_radius_mm: f64,
 }
 
 impl Default for Ur5 {
     fn default() -> Self {
-        Ur5 { enabled: false, base_mm: [1000.0, 350.0, 0.0], base_yaw_deg: 180.0 }
+        Ur5 {
+            enabled: false,
+            base_mm: [1000.0, 350.0, 0.0],
+            base_yaw_deg: 180.0,
+            link_error_mm: 0.0,
+            joint_speed_deg_s: 180.0,
+            joint_accel_deg_s2: 360.0,
+            tool_speed_mm_s: 600.0,
+            tool_accel_mm_s2: 1500.0,
+            tool_length_mm: 100.0,
+            cup_radius_mm: 8.0,
+        }
+    }
+}
+
+/// How a part type is told from the belt in the colour image.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Segmentation {
+    /// A coloured part: HSV thresholds around its hue (seed 001 §2.4.3 (a)).
+    Hsv,
+    /// A metal part: grey thresholding of bright, unsaturated pixels.
+    Grey,
+}
+
+/// One type of part on the belt (the frame model at the same place in `frames`).
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PartType {
+    /// Its colour: red, green, blue albedo, 0–1 each.
+    pub rgb: [f64; 3],
+    /// How it is segmented.
+    pub segment: Segmentation,
+    /// Centre of its bin in the cell frame (x, y), mm.
+    pub bin_mm: [f64; 2],
+}
+
+/// The parts riding a UR5 cell's belt: the trials are parts, `consecutive_loads` of them on one
+/// belt run in one world.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Parts {
+    /// Gap from one part's centre to the next one's along the belt, `[min, max]` mm (uniform).
+    pub gap_mm: [f64; 2],
+    /// Offset of a part's centre across the belt from its middle, ± mm (uniform).
+    pub across_mm: f64,
+    /// Yaw of a part on the belt, ± degrees (uniform).
+    pub yaw_deg: f64,
+    /// Where parts are put on the belt, mm along it from its origin (`layout.loading_station_mm`).
+    pub spawn_mm: f64,
+    /// A bin's inner `[length, width, height]`, mm.
+    pub bin_size_mm: [f64; 3],
+    /// The part types, one per entry of `frames`, in the same order.
+    pub types: Vec<PartType>,
+}
+
+impl Default for Parts {
+    fn default() -> Self {
+        Parts { gap_mm: [150.0, 250.0], across_mm: 40.0, yaw_deg: 180.0, spawn_mm: -690.0, bin_size_mm: [180.0, 160.0, 60.0], types: Vec::new() }
+    }
+}
+
+/// How the UR5 follows a part on the moving belt.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TrackingStrategy {
+    /// Seed 001 §2.6: a PID chase of the part's position predicted from its detection and the
+    /// belt's nominal speed (eqs. 8–14), at `tracking.rate_hz`.
+    Pid,
+    /// Industrial conveyor tracking: the belt's encoder and the detection give the part's
+    /// predicted pose; the arm intercepts it on planned trajectories in the belt's moving frame.
+    Conveyor,
+}
+
+/// The UR5 cell's tracking loop (seed 001 §2.6).
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Tracking {
+    /// Which strategy.
+    pub strategy: TrackingStrategy,
+    /// The control loop's rate, Hz (the paper: 100).
+    pub rate_hz: f64,
+    /// How often the waiting arm takes a picture of the belt, Hz.
+    pub detect_hz: f64,
+    /// The PID's proportional gains along x, y, z (eq. 14, per control period).
+    pub kp: [f64; 3],
+    /// The integral gains.
+    pub ki: [f64; 3],
+    /// The derivative gains.
+    pub kd: [f64; 3],
+    /// The PID descends once the horizontal error has stayed below this, mm.
+    pub match_tolerance_mm: f64,
+    /// ... for this long, s.
+    pub match_time_s: f64,
+    /// Height of the cup above the part's top face while matching the belt, mm.
+    pub hover_mm: f64,
+    /// How far the cup is pressed onto the part at the grasp, mm.
+    pub press_mm: f64,
+    /// The reachable window along the belt, `[start, end]` mm from its origin: a part predicted
+    /// past the end before it can be grasped is missed.
+    pub window_mm: [f64; 2],
+    /// Where the waiting camera looks, mm along the belt from its origin.
+    pub wait_mm: f64,
+    /// The waiting camera's height above the belt, mm.
+    pub camera_height_mm: f64,
+}
+
+impl Default for Tracking {
+    fn default() -> Self {
+        Tracking {
+            strategy: TrackingStrategy::Conveyor,
+            rate_hz: 100.0,
+            detect_hz: 4.0,
+            kp: [0.1, 0.1, 0.1],
+            ki: [0.002, 0.002, 0.002],
+            kd: [0.05, 0.05, 0.05],
+            match_tolerance_mm: 0.5,
+            match_time_s: 0.2,
+            hover_mm: 40.0,
+            press_mm: 1.0,
+            window_mm: [-400.0, 400.0],
+            wait_mm: -330.0,
+            camera_height_mm: 400.0,
+        }
     }
 }
 
@@ -494,11 +771,17 @@ pub struct Acceptance {
     pub max_place_error_mm: f64,
     /// Maximum angle error over the successful trials, degrees.
     pub max_place_error_deg: f64,
+    /// A UR5 cell's largest detection error (detected minus true part centre in the plane, at
+    /// the exposure), mm.
+    pub max_detection_error_mm: f64,
+    /// A UR5 cell's largest tracking error at the grasp (the cup's centre against the part's
+    /// grasp point in the plane when the valve opens), mm.
+    pub max_tracking_error_mm: f64,
 }
 
 impl Default for Acceptance {
     fn default() -> Self {
-        Acceptance { min_success_rate: 0.99, place_tolerance_mm: 1.5, place_tolerance_deg: 0.5, max_place_error_mm: 0.5, max_place_error_deg: 0.2 }
+        Acceptance { min_success_rate: 0.99, place_tolerance_mm: 1.5, place_tolerance_deg: 0.5, max_place_error_mm: 0.5, max_place_error_deg: 0.2, max_detection_error_mm: 0.5, max_tracking_error_mm: 1.0 }
     }
 }
 
@@ -604,6 +887,43 @@ fn validate_camera(src: &SourceText, name: &str, c: &CameraSpec) -> Result<(), I
     Ok(())
 }
 
+fn validate_rgbd(src: &SourceText, c: &RgbdSpec) -> Result<(), InputError> {
+    let f = |k: &str| format!("cameras.rgbd.{k}");
+    for (key, res) in [("ir_resolution_px", c.ir_resolution_px), ("color_resolution_px", c.color_resolution_px)] {
+        for (i, &n) in res.iter().enumerate() {
+            if !(16..=4096).contains(&n) {
+                return Err(src.invalid(format!("{}[{i}]", f(key)), format!("{} = {n} pixels", ["width", "height"][i]), "between 16 and 4096 pixels"));
+            }
+        }
+    }
+    check_range(src, &f("ir_hfov_deg"), c.ir_hfov_deg, 1.0, 150.0)?;
+    check_range(src, &f("color_hfov_deg"), c.color_hfov_deg, 1.0, 150.0)?;
+    check_range(src, &f("baseline_mm"), c.baseline_mm, 1.0, 1000.0)?;
+    check_range(src, &f("ir_noise_sigma"), c.ir_noise_sigma, 0.0, 64.0)?;
+    check_range(src, &f("color_noise_sigma"), c.color_noise_sigma, 0.0, 64.0)?;
+    check_range(src, &f("ir_gain"), c.ir_gain, 0.01, 100.0)?;
+    check_range(src, &f("color_gain"), c.color_gain, 0.01, 100.0)?;
+    check_range(src, &f("ir_ambient"), c.ir_ambient, 0.0, 10.0)?;
+    for (i, v) in c.projector_fov_deg.iter().enumerate() {
+        check_range(src, &format!("{}[{i}]", f("projector_fov_deg")), *v, 1.0, 150.0)?;
+    }
+    if !(1..=1_000_000).contains(&c.projector_dots) {
+        return Err(src.invalid(f("projector_dots"), format!("{} dots", c.projector_dots), "between 1 and 1000000"));
+    }
+    check_range(src, &f("projector_intensity"), c.projector_intensity, 0.0, 100.0)?;
+    check_positive(src, &f("working_distance_mm"), c.working_distance_mm)?;
+    let [near, far] = c.depth_range_mm;
+    if !(near.is_finite() && far.is_finite() && near > 0.0 && near < far) {
+        return Err(src.invalid(f("depth_range_mm"), format!("[{near}, {far}] is not a range"), "[near, far] with 0 < near < far"));
+    }
+    for (key, v) in [("color_position_mm", c.color_position_mm), ("projector_position_mm", c.projector_position_mm), ("mount_mm", c.mount_mm), ("mount_rpy_deg", c.mount_rpy_deg)] {
+        if !v.iter().all(|x| x.is_finite()) {
+            return Err(src.invalid(f(key), "a coordinate is not finite", "finite numbers"));
+        }
+    }
+    Ok(())
+}
+
 fn validate(src: &SourceText, s: &ScenarioFile) -> Result<(), InputError> {
     if s.name.trim().is_empty() {
         return Err(src.invalid("name", "the name is empty", "a short scenario name"));
@@ -611,7 +931,7 @@ fn validate(src: &SourceText, s: &ScenarioFile) -> Result<(), InputError> {
     if s.frames.is_empty() {
         return Err(src.invalid("frames", "no frame model is named", "at least one frame model"));
     }
-    if !(1..=64).contains(&s.consecutive_loads) {
+    if s.cell == CellKind::Gantry && !(1..=64).contains(&s.consecutive_loads) {
         return Err(src.invalid("consecutive_loads", format!("{} loads", s.consecutive_loads), "an integer from 1 to 64"));
     }
     if s.trials == 0 || s.trials > 10_000_000 {
@@ -626,6 +946,7 @@ fn validate(src: &SourceText, s: &ScenarioFile) -> Result<(), InputError> {
     check_range(src, "placement.turned_fraction", p.turned_fraction, 0.0, 1.0)?;
     validate_camera(src, "offline", &s.cameras.offline)?;
     validate_camera(src, "online", &s.cameras.online)?;
+    validate_rgbd(src, &s.cameras.rgbd)?;
     let l = &s.light;
     check_range(src, "light.ring_intensity", l.ring_intensity, 0.0, 100.0)?;
     check_range(src, "light.ring_radius_mm", l.ring_radius_mm, 0.0, 1000.0)?;
@@ -633,16 +954,22 @@ fn validate(src: &SourceText, s: &ScenarioFile) -> Result<(), InputError> {
     check_range(src, "light.frame_albedo", l.frame_albedo, 0.0, 1.0)?;
     check_range(src, "light.pallet_albedo", l.pallet_albedo, 0.0, 1.0)?;
     check_range(src, "light.belt_albedo", l.belt_albedo, 0.0, 1.0)?;
+    for (key, rgb) in [("light.frame_rgb", l.frame_rgb), ("light.pallet_rgb", l.pallet_rgb), ("light.belt_rgb", l.belt_rgb)] {
+        for (i, v) in rgb.iter().flatten().enumerate() {
+            check_range(src, &format!("{key}[{i}]"), *v, 0.0, 1.0)?;
+        }
+    }
     if ![1, 4].contains(&s.render.msaa) {
         return Err(src.invalid("render.msaa", format!("{} samples", s.render.msaa), "1 or 4"));
     }
     if !(1..=4).contains(&s.render.supersample) {
         return Err(src.invalid("render.supersample", format!("{}", s.render.supersample), "1, 2, 3 or 4"));
     }
-    check_range(src, "conveyor.speed_mm_s", s.conveyor.speed_mm_s, 0.0, 100.0)?;
+    check_range(src, "conveyor.speed_mm_s", s.conveyor.speed_mm_s, 0.0, 500.0)?;
     check_range(src, "conveyor.direction_deg", s.conveyor.direction_deg, -360.0, 360.0)?;
     check_positive(src, "conveyor.width_mm", s.conveyor.width_mm)?;
     check_positive(src, "conveyor.length_mm", s.conveyor.length_mm)?;
+    check_range(src, "conveyor.encoder_mm_per_count", s.conveyor.encoder_mm_per_count, 1e-4, 10.0)?;
     for (i, v) in s.pallet.size_mm.iter().enumerate() {
         check_positive(src, &format!("pallet.size_mm[{i}]"), *v)?;
     }
@@ -700,12 +1027,74 @@ fn validate(src: &SourceText, s: &ScenarioFile) -> Result<(), InputError> {
     if !(1..=1000).contains(&c.laser_alignments) {
         return Err(src.invalid("calibration.laser_alignments", format!("{} alignments", c.laser_alignments), "between 1 and 1000"));
     }
+    if s.cell == CellKind::Ur5 {
+        validate_ur5_cell(src, s)?;
+    }
     let a = &s.acceptance;
     check_range(src, "acceptance.min_success_rate", a.min_success_rate, 0.0, 1.0)?;
     check_positive(src, "acceptance.place_tolerance_mm", a.place_tolerance_mm)?;
     check_positive(src, "acceptance.place_tolerance_deg", a.place_tolerance_deg)?;
     check_positive(src, "acceptance.max_place_error_mm", a.max_place_error_mm)?;
     check_positive(src, "acceptance.max_place_error_deg", a.max_place_error_deg)?;
+    check_positive(src, "acceptance.max_detection_error_mm", a.max_detection_error_mm)?;
+    check_positive(src, "acceptance.max_tracking_error_mm", a.max_tracking_error_mm)?;
+    Ok(())
+}
+
+/// The keys of a UR5 cell: the arm and its tool, the parts and their bins, the tracking loop.
+fn validate_ur5_cell(src: &SourceText, s: &ScenarioFile) -> Result<(), InputError> {
+    if !s.ur5.enabled {
+        return Err(src.invalid("ur5.enabled", "a UR5 cell without its arm", "true for cell = \"ur5\""));
+    }
+    if !(1..=100_000).contains(&s.consecutive_loads) {
+        return Err(src.invalid("consecutive_loads", format!("{} parts", s.consecutive_loads), "an integer from 1 to 100000 (parts on one belt run)"));
+    }
+    let u = &s.ur5;
+    if !u.base_mm.iter().chain([&u.base_yaw_deg]).all(|v| v.is_finite()) {
+        return Err(src.invalid("ur5.base_mm", "a coordinate is not finite", "finite numbers"));
+    }
+    check_range(src, "ur5.link_error_mm", u.link_error_mm, 0.0, 10.0)?;
+    check_range(src, "ur5.joint_speed_deg_s", u.joint_speed_deg_s, 1.0, 180.0)?;
+    check_range(src, "ur5.joint_accel_deg_s2", u.joint_accel_deg_s2, 1.0, 5000.0)?;
+    check_range(src, "ur5.tool_speed_mm_s", u.tool_speed_mm_s, 1.0, 1000.0)?;
+    check_range(src, "ur5.tool_accel_mm_s2", u.tool_accel_mm_s2, 1.0, 20_000.0)?;
+    check_range(src, "ur5.tool_length_mm", u.tool_length_mm, 20.0, 400.0)?;
+    check_range(src, "ur5.cup_radius_mm", u.cup_radius_mm, 1.0, 50.0)?;
+    let p = &s.parts;
+    if p.types.len() != s.frames.len() {
+        return Err(src.invalid("parts.types", format!("{} part types for {} frame models", p.types.len(), s.frames.len()), "one [[parts.types]] entry per entry of `frames`, in the same order"));
+    }
+    check_travel(src, "parts.gap_mm", p.gap_mm)?;
+    check_positive(src, "parts.gap_mm", p.gap_mm[0])?;
+    check_range(src, "parts.across_mm", p.across_mm, 0.0, s.conveyor.width_mm / 2.0)?;
+    check_range(src, "parts.yaw_deg", p.yaw_deg, 0.0, 180.0)?;
+    check_range(src, "parts.spawn_mm", p.spawn_mm, -s.conveyor.length_mm / 2.0, s.conveyor.length_mm / 2.0)?;
+    for (i, v) in p.bin_size_mm.iter().enumerate() {
+        check_range(src, &format!("parts.bin_size_mm[{i}]"), *v, 10.0, 2000.0)?;
+    }
+    for (k, t) in p.types.iter().enumerate() {
+        for (c, v) in ["red", "green", "blue"].iter().zip(t.rgb) {
+            check_range(src, &format!("parts.types[{k}].rgb ({c})"), v, 0.0, 1.0)?;
+        }
+        if !t.bin_mm.iter().all(|v| v.is_finite()) {
+            return Err(src.invalid(format!("parts.types[{k}].bin_mm"), "a coordinate is not finite", "finite numbers"));
+        }
+    }
+    let t = &s.tracking;
+    check_range(src, "tracking.rate_hz", t.rate_hz, 10.0, 1000.0)?;
+    check_range(src, "tracking.detect_hz", t.detect_hz, 0.1, 60.0)?;
+    for (key, gains, hi) in [("tracking.kp", t.kp, 1.0), ("tracking.ki", t.ki, 1.0), ("tracking.kd", t.kd, 1.0)] {
+        for (axis, g) in ["x", "y", "z"].iter().zip(gains) {
+            check_range(src, &format!("{key} ({axis})"), g, 0.0, hi)?;
+        }
+    }
+    check_positive(src, "tracking.match_tolerance_mm", t.match_tolerance_mm)?;
+    check_range(src, "tracking.match_time_s", t.match_time_s, 0.0, 10.0)?;
+    check_range(src, "tracking.hover_mm", t.hover_mm, 5.0, 500.0)?;
+    check_range(src, "tracking.press_mm", t.press_mm, 0.0, 3.0)?;
+    check_travel(src, "tracking.window_mm", t.window_mm)?;
+    check_range(src, "tracking.wait_mm", t.wait_mm, -s.conveyor.length_mm / 2.0, s.conveyor.length_mm / 2.0)?;
+    check_range(src, "tracking.camera_height_mm", t.camera_height_mm, 100.0, 2000.0)?;
     Ok(())
 }
 
@@ -723,6 +1112,34 @@ mod tests {
             let m = FrameModel::load(&resolve_frame(name, Path::new(ASSETS_DIR))).unwrap();
             assert!(m.mass_kg() > 0.005 && m.mass_kg() < 0.05, "{name}: {} kg", m.mass_kg());
         }
+    }
+
+    #[test]
+    fn body_colours_default_to_their_grey_albedo_and_a_bad_one_names_its_line() {
+        let s = Scenario::default_embedded().unwrap();
+        let l = &s.spec.light;
+        assert_eq!((l.frame_color(), l.pallet_color(), l.belt_color()), ([0.8; 3], [0.3; 3], [0.12; 3]));
+        let text = format!("{DEFAULT_SCENARIO}\n[light]\nframe_rgb = [0.9, 0.1, 0.05]\n");
+        let s = Scenario::parse(Path::new("s.toml"), &text, Path::new(ASSETS_DIR)).unwrap();
+        assert_eq!((s.spec.light.frame_color(), s.spec.light.belt_color()), ([0.9, 0.1, 0.05], [0.12; 3]));
+        let bad = format!("{DEFAULT_SCENARIO}\n[light]\nbelt_rgb = [0.1, 1.5, 0.1]\n");
+        let e = Scenario::parse(Path::new("s.toml"), &bad, Path::new(ASSETS_DIR)).unwrap_err().to_string();
+        let line = bad.lines().position(|l| l.starts_with("belt_rgb")).unwrap() + 1;
+        assert!(e.starts_with(&format!("s.toml:{line}")) && e.contains("light.belt_rgb[1]") && e.contains("[0, 1]"), "{e}");
+    }
+
+    #[test]
+    fn the_rgbd_camera_defaults_to_a_d435i_and_a_bad_key_names_its_line() {
+        let s = Scenario::default_embedded().unwrap();
+        let c = &s.spec.cameras.rgbd;
+        assert_eq!((c.ir_resolution_px, c.baseline_mm, c.color_resolution_px), ([848, 480], 50.0, [640, 480]));
+        let text = format!("{DEFAULT_SCENARIO}\n[cameras.rgbd]\nbaseline_mm = 55.0\nprojector = false\n");
+        let s = Scenario::parse(Path::new("s.toml"), &text, Path::new(ASSETS_DIR)).unwrap();
+        assert!(s.spec.cameras.rgbd.baseline_mm == 55.0 && !s.spec.cameras.rgbd.projector);
+        let bad = format!("{DEFAULT_SCENARIO}\n[cameras.rgbd]\ndepth_range_mm = [900.0, 300.0]\n");
+        let e = Scenario::parse(Path::new("s.toml"), &bad, Path::new(ASSETS_DIR)).unwrap_err().to_string();
+        let line = bad.lines().position(|l| l.starts_with("depth_range_mm")).unwrap() + 1;
+        assert!(e.starts_with(&format!("s.toml:{line}")) && e.contains("cameras.rgbd.depth_range_mm") && e.contains("near < far"), "{e}");
     }
 
     #[test]

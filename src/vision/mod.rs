@@ -10,9 +10,12 @@
 //! sub-pixel edge points), [`contours`] (borders with hierarchy, sub-pixel refinement), [`fit`]
 //! (hull, minimum-area rectangle, enclosing circle, circle and line fits), [`register`] (a frame
 //! model's outline registered onto the image: the frame's pose for any outline), [`offline`] (the
-//! offline frame measurement), [`mod@locate`] (edge template matching for the online camera), [`skeleton`]
+//! offline frame measurement), [`mod@locate`] (edge template matching for the online camera), [`parts`]
+//! (seed 001's parts on a belt in a colour image: segmentation, centres, angles, template
+//! matching of the types), [`skeleton`]
 //! (medial axis split into segments), [`change`] (change detection in a region of attention),
-//! and [`synth`] (exactly known anti-aliased test scenes for tests, benches and accuracy sweeps).
+//! [`stereo`] (depth from a rectified infrared pair by block matching, deprojection, registration
+//! to the colour imager: seed 001 eqs. 5–7), and [`synth`] (exactly known anti-aliased test scenes for tests, benches and accuracy sweeps).
 //!
 //! ```
 //! use celltwin::vision::{analyze, synth::offline_scene, OfflineParams};
@@ -30,9 +33,11 @@ pub mod edges;
 pub mod fit;
 pub mod locate;
 pub mod offline;
+pub mod parts;
 pub mod preprocess;
 pub mod register;
 pub mod skeleton;
+pub mod stereo;
 pub mod synth;
 
 use std::path::{Path, PathBuf};

@@ -95,7 +95,7 @@ impl World {
         if co == self.belt.collider {
             return Toucher::Belt;
         }
-        if co == self.fixture {
+        if Some(co) == self.fixture {
             return Toucher::Fixture;
         }
         if let Some(i) = self.pallets.iter().position(|p| p.collider == co) {

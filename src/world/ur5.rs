@@ -1,10 +1,11 @@
-//! The UR5 of seed 001: its DH model (forward and closed-form inverse kinematics, for the control
-//! module and for checking the simulation), and the arm in the world, loaded from
-//! `assets/ur5.urdf` through rapier3d-urdf as a multibody whose joints are driven by position
-//! motors.
+//! The UR5 of seed 001 in the world: the truth, loaded from `assets/ur5.urdf` through
+//! rapier3d-urdf as a multibody whose joints are driven by position motors. (The pipeline's
+//! nominal model of it — DH, kinematics, trajectories — is `control::arm`.)
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use rapier3d::prelude::*;
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
 use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
 
 use super::gantry::HeadMotion;
@@ -16,89 +17,20 @@ use crate::scenario;
 /// The UR5 URDF the world mounts.
 pub const UR5_URDF: &str = include_str!("../../assets/ur5.urdf");
 
-/// DH d1, m.
-pub const D1: f64 = 0.089159;
-/// DH a2, m.
-pub const A2: f64 = -0.425;
-/// DH a3, m.
-pub const A3: f64 = -0.39225;
-/// DH d4, m.
-pub const D4: f64 = 0.10915;
-/// DH d5, m.
-pub const D5: f64 = 0.09465;
-/// DH d6, m.
-pub const D6: f64 = 0.0823;
-
 /// Joint position motor stiffness (acceleration-based model), 1/s².
 const MOTOR_STIFFNESS: Real = 1.0e6;
 /// Joint position motor damping, 1/s.
 const MOTOR_DAMPING: Real = 2.0e3;
-
-/// The `(a, alpha, d)` of DH row `i` (0-based).
-fn dh_row(i: usize) -> (f64, f64, f64) {
-    use std::f64::consts::FRAC_PI_2;
-    [(0.0, FRAC_PI_2, D1), (A2, 0.0, 0.0), (A3, 0.0, 0.0), (0.0, FRAC_PI_2, D4), (0.0, -FRAC_PI_2, D5), (0.0, 0.0, D6)][i]
-}
-
-/// One DH link transform: `Rz(θ) · Tz(d) · Tx(a) · Rx(α)`.
-fn dh(theta: f64, (a, alpha, d): (f64, f64, f64)) -> Isometry3<f64> {
-    Isometry3::from_parts(Translation3::identity(), UnitQuaternion::from_axis_angle(&Vector3::z_axis(), theta))
-        * Isometry3::from_parts(Translation3::new(a, 0.0, d), UnitQuaternion::from_axis_angle(&Vector3::x_axis(), alpha))
-}
-
-/// Forward kinematics: DH frame 6 (`tool0`) in the DH base frame.
-pub fn forward_kinematics(q: &[f64; 6]) -> Isometry3<f64> {
-    (0..6).fold(Isometry3::identity(), |t, i| t * dh(q[i], dh_row(i)))
-}
-
-fn wrap(a: f64) -> f64 {
-    let w = a.rem_euclid(std::f64::consts::TAU);
-    if w > std::f64::consts::PI { w - std::f64::consts::TAU } else { w }
-}
-
-/// Closed-form inverse kinematics (the classic UR derivation): every joint vector (angles in
-/// (−π, π]) whose `tool0` pose in the base frame is `pose`; up to 8, none if out of reach. At
-/// the wrist singularity (θ5 = 0) θ6 is taken as `q6_hint`.
-pub fn inverse_kinematics(pose: &Isometry3<f64>, q6_hint: f64) -> Vec<[f64; 6]> {
-    let r = pose.rotation.to_rotation_matrix();
-    let (n, o, a) = (r.matrix().column(0).into_owned(), r.matrix().column(1).into_owned(), r.matrix().column(2).into_owned());
-    let p = pose.translation.vector;
-    let p5 = p - a * D6;
-    let rho = p5.x.hypot(p5.y);
-    let mut out = Vec::with_capacity(8);
-    if rho < D4.abs() {
-        return out;
-    }
-    let phi = p5.y.atan2(p5.x);
-    let s = (D4 / rho).asin();
-    for q1 in [phi + s, phi + std::f64::consts::PI - s] {
-        let (s1, c1) = q1.sin_cos();
-        let c5 = (p.x * s1 - p.y * c1 - D4) / D6;
-        if c5.abs() > 1.0 + 1e-9 {
-            continue;
-        }
-        let q5a = c5.clamp(-1.0, 1.0).acos();
-        for q5 in [q5a, -q5a] {
-            let s5 = q5.sin();
-            let q6 = if s5.abs() < 1e-10 { q6_hint } else { ((-o.x * s1 + o.y * c1) / s5).atan2((n.x * s1 - n.y * c1) / s5) };
-            let m = dh(q1, dh_row(0)).inverse() * pose * dh(q6, dh_row(5)).inverse() * dh(q5, dh_row(4)).inverse();
-            let (x, y) = (m.translation.x, m.translation.y);
-            let rm = m.rotation.to_rotation_matrix();
-            let q234 = rm[(1, 0)].atan2(rm[(0, 0)]);
-            let c3 = (x * x + y * y - A2 * A2 - A3 * A3) / (2.0 * A2 * A3);
-            if c3.abs() > 1.0 + 1e-9 {
-                continue;
-            }
-            let q3a = c3.clamp(-1.0, 1.0).acos();
-            for q3 in [q3a, -q3a] {
-                let q2 = y.atan2(x) - (A3 * q3.sin()).atan2(A2 + A3 * q3.cos());
-                let q4 = q234 - q2 - q3;
-                out.push([q1, q2, q3, q4, q5, q6].map(wrap));
-            }
-        }
-    }
-    out
-}
+/// The drives' reference filter: the servo setpoints pass a critically damped second-order
+/// filter of this natural frequency (with their rates fed forward, so a steady ramp is followed
+/// without lag) before they reach the motors, as a robot controller's trajectory smoothing keeps
+/// its joint accelerations finite between setpoints, rad/s.
+const REFERENCE_FILTER_RAD_S: f64 = 2.0 * std::f64::consts::PI * 6.0;
+/// Time constant of the acceleration a held part's seal feels (the cup's bellows and lip), s.
+const CUP_RESPONSE_S: f64 = 0.015;
+/// A servo command no longer than this is part of a stream: its setpoint keeps its rate for up
+/// to one step past its end, until the next command comes, s.
+const STREAM_COMMAND_S: f64 = 0.05;
 
 /// The mounted arm.
 pub(crate) struct Ur5Arm {
@@ -108,16 +40,28 @@ pub(crate) struct Ur5Arm {
     joints: [MultibodyJointHandle; 6],
     limits: [[f64; 2]; 6],
     targets: [f64; 6],
+    /// The servo ramp: the motors' setpoints move from `from` to `targets` over `ramp_s` from
+    /// `ramp_start_s` (a robot controller's interpolation between its setpoints).
+    from: [f64; 6],
+    ramp_start_s: f64,
+    ramp_s: f64,
     /// The targets changed since the motors were last written (the arm must wake).
     moved: bool,
+    /// The reference filter's state: the filtered setpoints and their rates.
+    reference: [f64; 6],
+    reference_rate: [f64; 6],
+    /// The tool's length along tool0's z to the suction cup's lip, m.
+    tool_length_m: f64,
     /// tool0's velocity and acceleration at the last step, cell frame.
     tool0_vel: Vector3<f64>,
     tool0_accel: Vector3<f64>,
 }
 
 impl Ur5Arm {
-    /// Load the URDF and mount the arm's base at the scenario's pose, joints at 0 and held there.
-    pub(crate) fn mount(phys: &mut PhysicsWorld, u: &scenario::Ur5) -> Result<Ur5Arm, WorldError> {
+    /// Load the URDF and mount the arm's base at the scenario's pose, joints at 0 and held there;
+    /// with `ur5.link_error_mm`, every joint origin's offsets are moved by a draw from `geometry`
+    /// within ± that (the true arm, which differs from its data sheet).
+    pub(crate) fn mount(phys: &mut PhysicsWorld, u: &scenario::Ur5, geometry: &mut ChaCha8Rng) -> Result<Ur5Arm, WorldError> {
         let err = |reason: String| WorldError::Urdf { reason };
         let base = Isometry3::from_parts(
             Translation3::new(u.base_mm[0] * 1e-3, u.base_mm[1] * 1e-3, u.base_mm[2] * 1e-3),
@@ -129,7 +73,16 @@ impl Ur5Arm {
             shift: to_pose(&base),
             ..UrdfLoaderOptions::default()
         };
-        let (robot, urdf) = UrdfRobot::from_str(UR5_URDF, options, std::path::Path::new(".")).map_err(|e| err(e.to_string()))?;
+        let mut urdf = urdf_rs::read_from_string(UR5_URDF).map_err(|e| err(e.to_string()))?;
+        let e = u.link_error_mm * 1e-3;
+        if e > 0.0 {
+            for j in urdf.joints.iter_mut() {
+                for c in j.origin.xyz.iter_mut().filter(|c| **c != 0.0) {
+                    *c += geometry.random_range(-e..=e);
+                }
+            }
+        }
+        let robot = UrdfRobot::from_robot(&urdf, options, std::path::Path::new("."));
         let limits: Vec<[f64; 2]> = urdf.joints.iter().filter(|j| j.joint_type != urdf_rs::JointType::Fixed).map(|j| [j.limit.lower, j.limit.upper]).collect();
         let handles = robot.insert_using_multibody_joints(&mut phys.bodies, &mut phys.colliders, &mut phys.multibody_joints, UrdfMultibodyOptions::DISABLE_SELF_CONTACTS);
         let moving: Vec<MultibodyJointHandle> = handles.joints.iter().take(6).filter_map(|j| j.joint).collect();
@@ -138,13 +91,37 @@ impl Ur5Arm {
         };
         let links: Vec<RigidBodyHandle> = handles.links.iter().map(|l| l.body).collect();
         let tool0 = *links.last().ok_or_else(|| err("the URDF has no links".into()))?;
-        let mut arm = Ur5Arm { links, tool0, joints, limits, targets: [0.0; 6], moved: true, tool0_vel: Vector3::zeros(), tool0_accel: Vector3::zeros() };
-        arm.drive(phys);
+        let mut arm = Ur5Arm {
+            links,
+            tool0,
+            joints,
+            limits,
+            targets: [0.0; 6],
+            from: [0.0; 6],
+            ramp_start_s: 0.0,
+            ramp_s: 0.0,
+            moved: true,
+            reference: [0.0; 6],
+            reference_rate: [0.0; 6],
+            tool_length_m: u.tool_length_mm * 1e-3,
+            tool0_vel: Vector3::zeros(),
+            tool0_accel: Vector3::zeros(),
+        };
+        arm.drive(phys, 0.0);
         Ok(arm)
     }
 
-    /// Set the joint position targets (checked against the URDF's limits).
+    /// Set the joint position targets (checked against the URDF's limits), reached at once.
     pub(crate) fn set_targets(&mut self, q: [f64; 6]) -> Result<(), CommandError> {
+        self.servo(q, 0.0, 0.0)
+    }
+
+    /// Move the motors' setpoints from where they are at `now_s` to `q` linearly over
+    /// `duration_s` (0: at once), as a robot controller's servo command does.
+    pub(crate) fn servo(&mut self, q: [f64; 6], duration_s: f64, now_s: f64) -> Result<(), CommandError> {
+        if !(duration_s.is_finite() && duration_s >= 0.0) {
+            return Err(CommandError::NonFinite { what: "UR5 servo duration" });
+        }
         for (i, (&v, [lo, hi])) in q.iter().zip(self.limits).enumerate() {
             if !v.is_finite() {
                 return Err(CommandError::NonFinite { what: "UR5 joint target" });
@@ -153,24 +130,56 @@ impl Ur5Arm {
                 return Err(CommandError::JointOutOfRange { joint: i + 1, target_deg: v.to_degrees(), min_deg: lo.to_degrees(), max_deg: hi.to_degrees() });
             }
         }
+        self.from = self.setpoint(now_s).0;
         self.targets = q;
+        self.ramp_start_s = now_s;
+        self.ramp_s = duration_s;
         self.moved = true;
         Ok(())
     }
 
-    /// Write the targets into the joints' position motors (waking the arm if they changed).
-    pub(crate) fn drive(&mut self, phys: &mut PhysicsWorld) {
-        if !std::mem::take(&mut self.moved) {
+    /// The servo setpoints (rad) and their rates (rad/s) at `t`: linear over a command's
+    /// duration; a streamed command's for one step more.
+    fn setpoint(&self, t: f64) -> ([f64; 6], [f64; 6]) {
+        let end = self.ramp_start_s + self.ramp_s;
+        let lookahead = if self.ramp_s <= STREAM_COMMAND_S { DT_S + 1e-9 } else { 0.0 };
+        if self.ramp_s <= 0.0 || t > end + lookahead {
+            return (self.targets, [0.0; 6]);
+        }
+        let f = (t - self.ramp_start_s) / self.ramp_s;
+        (std::array::from_fn(|j| self.from[j] + (self.targets[j] - self.from[j]) * f.max(0.0)), std::array::from_fn(|j| (self.targets[j] - self.from[j]) / self.ramp_s))
+    }
+
+    /// Advance the reference filter to `t` (the step about to be taken) and write it into the
+    /// joints' position motors, its rates as their velocity targets (waking the arm while it
+    /// moves).
+    pub(crate) fn drive(&mut self, phys: &mut PhysicsWorld, t: f64) {
+        let (sp, sv) = self.setpoint(t);
+        let w = REFERENCE_FILTER_RAD_S;
+        let mut settled = true;
+        for j in 0..6 {
+            let a = w * w * (sp[j] - self.reference[j]) + 2.0 * w * (sv[j] - self.reference_rate[j]);
+            self.reference_rate[j] += a * DT_S;
+            self.reference[j] += self.reference_rate[j] * DT_S;
+            settled &= (sp[j] - self.reference[j]).abs() < 1e-9 && self.reference_rate[j].abs() < 1e-9 && sv[j] == 0.0;
+        }
+        if settled {
+            self.reference = sp;
+            self.reference_rate = [0.0; 6];
+        }
+        if !std::mem::take(&mut self.moved) && settled {
             return;
         }
+        self.moved = !settled;
         for h in &self.links {
             phys.wake_up(*h, true);
         }
-        for (h, &t) in self.joints.iter().zip(&self.targets) {
+        let (q, v) = (self.reference, self.reference_rate);
+        for (k, h) in self.joints.iter().enumerate() {
             if let Some((mb, id)) = phys.multibody_joints.get_mut(*h)
                 && let Some(link) = mb.link_mut(id)
             {
-                link.joint.data.set_motor_position(JointAxis::AngX, t as Real, MOTOR_STIFFNESS, MOTOR_DAMPING);
+                link.joint.data.set_motor(JointAxis::AngX, q[k] as Real, v[k] as Real, MOTOR_STIFFNESS, MOTOR_DAMPING);
             }
         }
     }
@@ -196,22 +205,30 @@ impl Ur5Arm {
         mb.generalized_velocity_mut().fill(0.0);
         mb.forward_kinematics(&phys.bodies, true);
         mb.update_rigid_bodies(&mut phys.bodies, false);
-        self.drive(phys);
+        self.reference = q;
+        self.reference_rate = [0.0; 6];
+        self.moved = true;
+        self.drive(phys, 0.0);
         Ok(())
     }
 
-    /// After a step: differentiate tool0's velocity into its acceleration.
+    /// After a step: differentiate tool0's velocity into its acceleration, low-passed over
+    /// [`CUP_RESPONSE_S`] (the load a compliant cup passes on to its seal: a step's jolt of the
+    /// light end link as a held part leaves the belt's contact is not a sustained acceleration).
     pub(crate) fn track(&mut self, phys: &PhysicsWorld) {
         let l = phys.bodies[self.tool0].linvel();
         let v = Vector3::new(l.x as f64, l.y as f64, l.z as f64);
-        self.tool0_accel = (v - self.tool0_vel) / DT_S;
+        let raw = (v - self.tool0_vel) / DT_S;
+        let k = DT_S / (CUP_RESPONSE_S + DT_S);
+        self.tool0_accel += (raw - self.tool0_accel) * k;
         self.tool0_vel = v;
     }
 
-    /// The suction head on tool0: its cups face along tool0's +z, so the head frame (cups along
-    /// −z) is tool0 turned by π about x. Rotation rates are not modelled in its load.
+    /// The suction head on tool0: its cups' lips `ur5.tool_length_mm` out along tool0's +z,
+    /// facing along it, so the head frame (cups along −z) is tool0 moved out by the tool's length
+    /// and turned by π about x. Rotation rates are not modelled in its load.
     pub(crate) fn carrier(&self, phys: &PhysicsWorld) -> Carrier {
-        let pose = self.tool0_pose(phys) * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI);
+        let pose = self.tool0_pose(phys) * Translation3::new(0.0, 0.0, self.tool_length_m) * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI);
         Carrier { body: self.tool0, motion: HeadMotion { pose, accel: self.tool0_accel, omega: 0.0, alpha: 0.0 } }
     }
 
@@ -228,25 +245,5 @@ impl Ur5Arm {
     /// The base's pose in the cell frame.
     pub(crate) fn base_pose(&self, phys: &PhysicsWorld) -> Isometry3<f64> {
         to_iso(phys.bodies[self.links[0]].position())
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn inverse_kinematics_returns_the_joint_vector_it_came_from() {
-        let qs = [[0.3, -1.2, 1.4, -0.5, 1.1, 0.7], [-2.0, -0.6, -1.9, 2.2, -0.8, -2.5], [1.0, -2.0, 0.5, 0.3, 2.0, 0.1]];
-        for q in qs {
-            let t = forward_kinematics(&q);
-            let sols = inverse_kinematics(&t, 0.0);
-            assert!(!sols.is_empty(), "{q:?}");
-            for s in &sols {
-                let e = forward_kinematics(s).inverse() * t;
-                assert!(e.translation.vector.norm() < 1e-9 && e.rotation.angle() < 1e-9, "{q:?} -> {s:?}");
-            }
-            assert!(sols.iter().any(|s| s.iter().zip(&q).all(|(a, b)| wrap(a - b).abs() < 1e-7)), "{q:?} not in {sols:?}");
-        }
     }
 }
