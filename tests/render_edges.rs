@@ -14,7 +14,7 @@ const PHASES: usize = 16;
 /// px, over phases, for an edge at `angle_deg` from the image's v axis.
 fn edge_errors(renderer: &Renderer, angle_deg: f64) -> (f64, f64) {
     // 1 mm = 1 px: fx = 1000 px at 1 m.
-    let intrinsics = Intrinsics { width: WIDTH, height: HEIGHT, fx: 1000.0, fy: 1000.0, cx: 99.5, cy: 49.5, k1: 0.0, k2: 0.0 };
+    let intrinsics = Intrinsics { width: WIDTH, height: HEIGHT, fx: 1000.0, fy: 1000.0, cx: 99.5, cy: 49.5, k1: 0.0, k2: 0.0, k3: 0.0, p1: 0.0, p2: 0.0 };
     let camera = Camera::looking_down(intrinsics, Vector3::new(0.0, 0.0, 1.0), 0.0);
     let plate = renderer.upload(&Mesh::cuboid([0.4, 0.4, 1e-6]).unwrap()).unwrap();
     let light = RingLight { intensity: 0.0, radius_m: 0.0, ambient: 1.0, working_distance_m: 1.0 };

@@ -27,7 +27,7 @@ fn disk_centroids_match_the_projection_of_their_centres() {
     // The finest anti-aliasing (64 coverage samples per pixel), so that the sample pattern does
     // not bias the centroid: this test guards the projection.
     let renderer = Renderer::new(Antialiasing::sampled(4, 4)).expect("a graphics adapter (GPU, llvmpipe or lavapipe)");
-    let intrinsics = Intrinsics { width: 640, height: 480, fx: 1000.0, fy: 1100.0, cx: 300.3, cy: 250.7, k1: 0.0, k2: 0.0 };
+    let intrinsics = Intrinsics { width: 640, height: 480, fx: 1000.0, fy: 1100.0, cx: 300.3, cy: 250.7, k1: 0.0, k2: 0.0, k3: 0.0, p1: 0.0, p2: 0.0 };
     let camera = Camera::looking_down(intrinsics, Vector3::new(0.01, -0.02, 0.5), 0.3);
     // A disk of 4 mm radius (8–9 px), its top face 0.5 m below the camera; 1 µm thin, so that
     // its wall, seen off-axis, does not shift the centroid.
@@ -51,7 +51,7 @@ fn disk_centroids_match_the_projection_of_their_centres() {
 #[test]
 fn distorted_render_matches_the_distorted_projection() {
     let renderer = Renderer::new(Antialiasing::sampled(4, 4)).expect("a graphics adapter (GPU, llvmpipe or lavapipe)");
-    let intrinsics = Intrinsics { width: 640, height: 480, fx: 1000.0, fy: 1000.0, cx: 319.5, cy: 239.5, k1: -0.3, k2: 0.1 };
+    let intrinsics = Intrinsics { width: 640, height: 480, fx: 1000.0, fy: 1000.0, cx: 319.5, cy: 239.5, k1: -0.3, k2: 0.1, k3: 0.0, p1: 0.0, p2: 0.0 };
     let camera = Camera::looking_down(intrinsics, Vector3::new(0.0, 0.0, 0.5), 0.0);
     let disk = Shape::Circle { center: P2::origin(), radius: 3e-3 }.to_polygon(1e-7);
     let mesh = renderer.upload(&Mesh::extruded("disk", &disk, &[], -1e-6, 0.0).unwrap()).unwrap();

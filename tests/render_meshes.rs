@@ -11,7 +11,7 @@ fn scene_of(mesh: celltwin::render::MeshId) -> Scene {
 #[test]
 fn a_released_mesh_is_refused_and_its_slot_reused_without_aliasing() {
     let renderer = Renderer::new(Antialiasing::ANALYTIC_EDGES).expect("a graphics adapter (GPU, llvmpipe or lavapipe)");
-    let camera = Camera::looking_down(Intrinsics { width: 160, height: 120, fx: 200.0, fy: 200.0, cx: 79.5, cy: 59.5, k1: 0.0, k2: 0.0 }, Vector3::new(0.0, 0.0, 0.5), 0.0);
+    let camera = Camera::looking_down(Intrinsics { width: 160, height: 120, fx: 200.0, fy: 200.0, cx: 79.5, cy: 59.5, k1: 0.0, k2: 0.0, k3: 0.0, p1: 0.0, p2: 0.0 }, Vector3::new(0.0, 0.0, 0.5), 0.0);
     let small = renderer.upload(&Mesh::cuboid([0.05, 0.05, 0.01]).unwrap()).unwrap();
     renderer.release(small);
     renderer.release(small);

@@ -7,13 +7,11 @@
 
 use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
+use crate::lens::BrownConrady;
 use crate::scenario::CameraSpec;
 
-/// Fixed-point iterations that invert the radial distortion; converges to < 1e-12 for the
-/// distortion the scenario allows over the field of view.
-const UNDISTORT_ITERATIONS: usize = 20;
-
-/// Intrinsic parameters of a pinhole camera with Brown radial distortion, in pixels.
+/// Intrinsic parameters of a pinhole camera with Brown–Conrady distortion ([`BrownConrady`]:
+/// radial k1, k2, k3 and tangential p1, p2, OpenCV's convention, normalised coordinates).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Intrinsics {
     /// Image width, pixels.
@@ -32,6 +30,12 @@ pub struct Intrinsics {
     pub k1: f64,
     /// Second radial distortion coefficient.
     pub k2: f64,
+    /// Third radial distortion coefficient.
+    pub k3: f64,
+    /// First tangential distortion coefficient.
+    pub p1: f64,
+    /// Second tangential distortion coefficient.
+    pub p2: f64,
 }
 
 impl Intrinsics {
@@ -49,27 +53,30 @@ impl Intrinsics {
             cy: (height as f64 - 1.0) / 2.0,
             k1: spec.k1,
             k2: spec.k2,
+            k3: spec.k3,
+            p1: spec.p1,
+            p2: spec.p2,
         }
     }
 
     /// The same camera without distortion: the one the GPU renders before the sensor model.
     pub fn ideal(&self) -> Intrinsics {
-        Intrinsics { k1: 0.0, k2: 0.0, ..*self }
+        Intrinsics { k1: 0.0, k2: 0.0, k3: 0.0, p1: 0.0, p2: 0.0, ..*self }
     }
 
-    /// Whether the lens distorts (k1 or k2 non-zero).
+    /// The lens's distortion coefficients.
+    pub fn lens(&self) -> BrownConrady {
+        BrownConrady { k1: self.k1, k2: self.k2, k3: self.k3, p1: self.p1, p2: self.p2 }
+    }
+
+    /// Whether the lens distorts (any coefficient non-zero).
     pub fn is_distorted(&self) -> bool {
-        self.k1 != 0.0 || self.k2 != 0.0
+        !self.lens().is_none()
     }
 
     /// The intrinsic matrix K (pixel-centre convention).
     pub fn k(&self) -> Matrix3<f64> {
         Matrix3::new(self.fx, 0.0, self.cx, 0.0, self.fy, self.cy, 0.0, 0.0, 1.0)
-    }
-
-    /// Radial distortion factor `1 + k1 r² + k2 r⁴` at normalised radius² `r2`.
-    fn distortion_factor(&self, r2: f64) -> f64 {
-        1.0 + self.k1 * r2 + self.k2 * r2 * r2
     }
 
     /// Pixel of a point in the camera frame (distortion applied); `None` behind the camera.
@@ -78,21 +85,28 @@ impl Intrinsics {
         if p.z <= 0.0 {
             return None;
         }
-        let (x, y) = (p.x / p.z, p.y / p.z);
-        let d = self.distortion_factor(x * x + y * y);
-        Some([self.fx * x * d + self.cx, self.fy * y * d + self.cy])
+        let [x, y] = self.lens().distort(p.x / p.z, p.y / p.z);
+        Some([self.fx * x + self.cx, self.fy * y + self.cy])
     }
 
     /// The undistorted pixel whose distorted image is pixel `(u, v)`: where the ideal render must
-    /// be sampled to produce the distorted one.
+    /// be sampled to produce the distorted one. Newton's method ([`BrownConrady::undistort`]), to
+    /// about 1e-11 px; a pixel with no undistorted source (beyond the fold of an extreme barrel
+    /// lens) maps to itself.
     pub fn undistort_pixel(&self, u: f64, v: f64) -> [f64; 2] {
+        self.undistort_pixel_from(u, v, [u, v])
+    }
+
+    /// [`Intrinsics::undistort_pixel`] started from the undistorted pixel `start_px` (a
+    /// neighbouring pixel's solution, so that a whole image needs two or three Newton steps a
+    /// pixel).
+    pub fn undistort_pixel_from(&self, u: f64, v: f64, start_px: [f64; 2]) -> [f64; 2] {
         let (xd, yd) = ((u - self.cx) / self.fx, (v - self.cy) / self.fy);
-        let (mut x, mut y) = (xd, yd);
-        for _ in 0..UNDISTORT_ITERATIONS {
-            let d = self.distortion_factor(x * x + y * y);
-            (x, y) = (xd / d, yd / d);
+        let start = [(start_px[0] - self.cx) / self.fx, (start_px[1] - self.cy) / self.fy];
+        match self.lens().undistort_from(xd, yd, start) {
+            Some([x, y]) => [self.fx * x + self.cx, self.fy * y + self.cy],
+            None => [u, v],
         }
-        [self.fx * x + self.cx, self.fy * y + self.cy]
     }
 }
 
@@ -158,5 +172,28 @@ mod tests {
             let [ue, ve] = k.ideal().project_camera_point(&Point3::new(x, y, 1.0)).unwrap();
             assert!((ui - ue).abs() < 1e-9 && (vi - ve).abs() < 1e-9);
         }
+    }
+
+    #[test]
+    fn the_remaps_inverse_is_exact_to_1e_9_px_over_a_2592_by_1944_image_with_tangential_terms() {
+        // The sensor's remap solves each output pixel from its left neighbour's solution: check
+        // that path, row by row, against the forward projection at every 7th pixel.
+        let mut k = Intrinsics::from_spec(&Cameras::default().offline);
+        (k.k1, k.k2, k.k3, k.p1, k.p2) = (-0.3, 0.1, -0.02, 2e-3, -1.5e-3);
+        k.cx += 9.0;
+        let mut worst = 0.0f64;
+        for v in (0..k.height).step_by(7) {
+            let mut start = [0.0, v as f64];
+            for u in 0..k.width {
+                let [x, y] = k.undistort_pixel_from(u as f64, v as f64, start);
+                start = [x, y];
+                if u % 7 == 0 {
+                    let ray = Point3::new((x - k.cx) / k.fx, (y - k.cy) / k.fy, 1.0);
+                    let [ud, vd] = k.project_camera_point(&ray).unwrap();
+                    worst = worst.max((ud - u as f64).abs().max((vd - v as f64).abs()));
+                }
+            }
+        }
+        assert!(worst < 1e-9, "worst round trip {worst:e} px");
     }
 }

@@ -172,13 +172,16 @@ fn add_noise_f32(values: &mut [f32], sigma: f32, rng: &mut impl Rng) {
 }
 
 /// Resample the ideal render so that it shows what the distorting lens shows: each output pixel
-/// takes the ideal image bilinearly at its undistorted position.
+/// takes the ideal image bilinearly at its undistorted position, found by Newton's method from
+/// its left neighbour's (exact to about 1e-11 px: `Intrinsics::undistort_pixel_from`).
 fn distort(ideal: &[f32], w: usize, h: usize, intrinsics: &Intrinsics) -> Vec<f32> {
     let at = |x: isize, y: isize| ideal[y.clamp(0, h as isize - 1) as usize * w + x.clamp(0, w as isize - 1) as usize];
     let mut out = Vec::with_capacity(w * h);
     for v in 0..h {
+        let mut start = intrinsics.undistort_pixel(0.0, v as f64);
         for u in 0..w {
-            let [x, y] = intrinsics.undistort_pixel(u as f64, v as f64);
+            let [x, y] = intrinsics.undistort_pixel_from(u as f64, v as f64, start);
+            start = [x, y];
             let (x0, y0) = (x.floor(), y.floor());
             let (fx, fy) = ((x - x0) as f32, (y - y0) as f32);
             let (x0, y0) = (x0 as isize, y0 as isize);
@@ -218,7 +221,7 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
 
     fn flat_intrinsics(w: u32, h: u32) -> Intrinsics {
-        Intrinsics { width: w, height: h, fx: 100.0, fy: 100.0, cx: (w as f64 - 1.0) / 2.0, cy: (h as f64 - 1.0) / 2.0, k1: 0.0, k2: 0.0 }
+        Intrinsics { width: w, height: h, fx: 100.0, fy: 100.0, cx: (w as f64 - 1.0) / 2.0, cy: (h as f64 - 1.0) / 2.0, k1: 0.0, k2: 0.0, k3: 0.0, p1: 0.0, p2: 0.0 }
     }
 
     #[test]
@@ -288,5 +291,29 @@ mod tests {
         assert_eq!(img.get_pixel(63, 4).0[0], 200);
         let (left, right) = (img.get_pixel(31, 4).0[0] as i32, img.get_pixel(32, 4).0[0] as i32);
         assert!((left - 80).abs() < 10 && (right - 120).abs() < 10, "{left} {right}");
+    }
+
+    #[test]
+    fn distortion_remap_samples_the_exact_undistorted_position() {
+        // Bilinear sampling reproduces a linear ramp exactly, so the remapped ramp reads back the
+        // source position the remap used: compare it with a fresh Newton solve at every pixel.
+        let (w, h) = (400, 300);
+        let mut k = flat_intrinsics(w as u32, h as u32);
+        (k.fx, k.fy, k.cx) = (500.0, 500.0, 203.0);
+        (k.k1, k.k2, k.k3, k.p1, k.p2) = (-0.25, 0.08, -0.01, 2e-3, -1e-3);
+        let ramp = |x: f64| 20.0 + 0.5 * x;
+        let ideal: Vec<f32> = (0..w * h).map(|i| ramp((i % w) as f64) as f32).collect();
+        let out = distort(&ideal, w, h, &k);
+        let mut worst = 0.0f64;
+        for v in 0..h {
+            for u in 0..w {
+                let [x, _] = k.undistort_pixel(u as f64, v as f64);
+                if (1.0..w as f64 - 2.0).contains(&x) {
+                    worst = worst.max(((out[v * w + u] as f64 - ramp(x)) / 0.5).abs());
+                }
+            }
+        }
+        // f32 grey levels near 200 carry about 1e-5: the position read back to 1e-4 px.
+        assert!(worst < 1e-3, "remap source off by {worst:e} px");
     }
 }

@@ -152,12 +152,22 @@ pub struct CameraSpec {
     /// Gaussian sensor noise, standard deviation in grey levels (0–255).
     #[serde(default)]
     pub noise_sigma: f64,
-    /// Radial distortion coefficients (Brown model, normalised image coordinates).
+    /// First radial distortion coefficient (Brown–Conrady, OpenCV's convention, normalised
+    /// image coordinates: see `crate::lens`).
     #[serde(default)]
     pub k1: f64,
     /// Second radial distortion coefficient.
     #[serde(default)]
     pub k2: f64,
+    /// Third radial distortion coefficient.
+    #[serde(default)]
+    pub k3: f64,
+    /// First tangential (decentring) distortion coefficient.
+    #[serde(default)]
+    pub p1: f64,
+    /// Second tangential (decentring) distortion coefficient.
+    #[serde(default)]
+    pub p2: f64,
     /// Exposure × gain: scales the rendered radiance before quantisation.
     #[serde(default = "one")]
     pub gain: f64,
@@ -212,6 +222,9 @@ impl Default for Cameras {
                 noise_sigma: 3.0,
                 k1: 0.0,
                 k2: 0.0,
+                k3: 0.0,
+                p1: 0.0,
+                p2: 0.0,
                 gain: 1.0,
                 defocus_px: 0.0,
             },
@@ -227,6 +240,9 @@ impl Default for Cameras {
                 noise_sigma: 3.0,
                 k1: 0.0,
                 k2: 0.0,
+                k3: 0.0,
+                p1: 0.0,
+                p2: 0.0,
                 gain: 1.0,
                 defocus_px: 0.0,
             },
@@ -593,6 +609,9 @@ fn validate_camera(src: &SourceText, name: &str, c: &CameraSpec) -> Result<(), I
     check_range(src, &f("noise_sigma"), c.noise_sigma, 0.0, 64.0)?;
     check_range(src, &f("k1"), c.k1, -1.0, 1.0)?;
     check_range(src, &f("k2"), c.k2, -1.0, 1.0)?;
+    check_range(src, &f("k3"), c.k3, -1.0, 1.0)?;
+    check_range(src, &f("p1"), c.p1, -0.05, 0.05)?;
+    check_range(src, &f("p2"), c.p2, -0.05, 0.05)?;
     check_range(src, &f("gain"), c.gain, 0.01, 100.0)?;
     check_range(src, &f("defocus_px"), c.defocus_px, 0.0, 20.0)?;
     if !c.position_mm.iter().chain([&c.yaw_deg]).all(|v| v.is_finite()) {

@@ -328,6 +328,9 @@ pub fn hand_eye_camera_spec() -> crate::scenario::CameraSpec {
         noise_sigma: 2.0,
         k1: 0.0,
         k2: 0.0,
+        k3: 0.0,
+        p1: 0.0,
+        p2: 0.0,
         gain: 1.0,
         defocus_px: 0.0,
     }
