@@ -71,3 +71,26 @@ fn distorted_render_matches_the_distorted_projection() {
     assert!(shift > 3.0, "the test disk must move visibly: {shift} px");
     assert!(error < 0.1, "centroid {found:?} vs distorted projection {distorted:?} (ideal {ideal:?})");
 }
+
+#[test]
+fn zero_distortion_leaves_the_render_byte_identical_to_the_ideal_pinhole() {
+    // The shipped cameras have no lens keys: all five coefficients default to zero.
+    let cameras = celltwin::scenario::Cameras::default();
+    for spec in [&cameras.offline, &cameras.online] {
+        assert!(!Intrinsics::from_spec(spec).is_distorted());
+    }
+    let renderer = Renderer::new(Antialiasing::ANALYTIC_EDGES).expect("a graphics adapter (GPU, llvmpipe or lavapipe)");
+    let intrinsics = Intrinsics::from_spec(&cameras.online);
+    let camera = Camera::looking_down(intrinsics, Vector3::new(0.0, 0.0, 0.5), 0.2);
+    let plate = Shape::Rect { center: P2::origin(), size: [0.03, 0.02], angle: 0.3, corner_radius: 2e-3 }.to_polygon(1e-6);
+    let mesh = renderer.upload(&Mesh::extruded("plate", &plate, &[], -1e-3, 0.0).unwrap()).unwrap();
+    let light = RingLight { intensity: 0.6, radius_m: 0.05, ambient: 0.2, working_distance_m: 0.5 };
+    let scene = Scene { instances: vec![Instance { mesh, pose_world_from_model: Isometry3::translation(0.004, -0.003, 0.0), albedo: 0.9 }], light };
+    let sensor = celltwin::render::Sensor { gain: 1.0, noise_sigma: 0.0, defocus_px: 0.0 };
+    let render = |camera: &Camera| renderer.render(&scene, camera, &sensor, false, &mut rand_chacha::ChaCha8Rng::seed_from_u64(3)).unwrap().image.into_raw();
+    let ideal = renderer.render_ideal(&scene, &camera, 1.0, false).unwrap().image.into_raw();
+    assert!(render(&camera) == ideal, "a lens with every coefficient zero changed the render");
+    // The comparison sees a lens of p1 = 5e-3 (it moves the plate's edges by about 0.1 px).
+    let decentred = Camera { intrinsics: Intrinsics { p1: 5e-3, ..intrinsics }, ..camera };
+    assert!(render(&decentred) != ideal);
+}
