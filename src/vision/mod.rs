@@ -11,6 +11,7 @@
 //! (hull, minimum-area rectangle, enclosing circle, circle and line fits), [`offline`] (the offline
 //! frame measurement), [`mod@locate`] (edge template matching for the online camera), [`skeleton`]
 //! (medial axis split into segments), [`change`] (change detection in a region of attention),
+//! [`checkerboard`] (a calibration checkerboard's inner corners, sub-pixel),
 //! and [`synth`] (exactly known anti-aliased test scenes for tests, benches and accuracy sweeps).
 //!
 //! ```
@@ -24,6 +25,7 @@
 //! ```
 
 pub mod change;
+pub mod checkerboard;
 pub mod contours;
 pub mod edges;
 pub mod fit;

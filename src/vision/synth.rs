@@ -216,3 +216,33 @@ pub fn online_scene(mark: PointPx, angle_deg: f64, noise_sigma: f64, seed: u64) 
     scene.frame.center = [mark[0] - offset[0], mark[1] - offset[1]];
     scene
 }
+
+/// An axis-aligned checkerboard of `squares` (columns, rows) with `pitch_px` squares (at least
+/// 1 px), its outer corner at `origin_px`, the top-left square dark (grey 30) and the rest of the
+/// image light (220), each pixel the exact area-weighted mean over the pixel (before rounding):
+/// the board's inner corner at column `a`, row `b` of square boundaries is exactly at
+/// `origin_px + (a, b)·pitch_px`.
+pub fn checkerboard_image(squares: (usize, usize), pitch_px: f64, origin_px: PointPx, size: (u32, u32)) -> GrayImage {
+    // The pieces of [c − ½, c + ½] between square boundaries: (square index, length).
+    let pieces = |c: f64, origin: f64| {
+        let (lo, hi) = ((c - 0.5 - origin) / pitch_px, (c + 0.5 - origin) / pitch_px);
+        let mut out = Vec::with_capacity(3);
+        let mut a = lo;
+        while a < hi {
+            let b = (a.floor() + 1.0).min(hi);
+            out.push((a.floor() as i64, (b - a) * pitch_px));
+            a = b;
+        }
+        out
+    };
+    GrayImage::from_fn(size.0, size.1, |x, y| {
+        let mut sum = 0.0f64;
+        for (a, du) in pieces(f64::from(x), origin_px[0]) {
+            for &(b, dv) in &pieces(f64::from(y), origin_px[1]) {
+                let inside = a >= 0 && b >= 0 && a < squares.0 as i64 && b < squares.1 as i64;
+                sum += du * dv * if inside && (a + b) % 2 == 0 { 30.0 } else { 220.0 };
+            }
+        }
+        image::Luma([sum.round() as u8])
+    })
+}
