@@ -79,6 +79,12 @@ pub enum CalibError {
         /// What is wrong with it.
         problem: Box<CalibError>,
     },
+    /// Zhang's closed form or the stereo pairing found no camera: the views do not determine it.
+    #[error("camera calibration: {problem}")]
+    NotDetermined {
+        /// Why (which views, which quantity).
+        problem: String,
+    },
     /// A file could not be read. (The cause is part of the message, not a `source()`, so that an
     /// error chain does not print it twice.)
     #[error("{}: cannot read: {error}", .path.display())]

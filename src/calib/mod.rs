@@ -9,6 +9,8 @@
 //! - [`fit_nine_point`]: nine-point calibration, eq. 11 (Table 9, eq. 19), with residuals and
 //!   outlier rejection; [`read_pairs_csv`] reads its input.
 //! - [`estimate_target_pose`]: a planar target's pose from one image (DLT + refinement).
+//! - [`calibrate_zhang`]: intrinsics and lens distortion from views of a planar target (Zhang's
+//!   method, Levenberg–Marquardt refinement); [`calibrate_stereo`]: a stereo pair's relative pose.
 //! - [`park_martin`] and [`calibrate_hand_eye`]: eye-in-hand hand-eye calibration (`AX = XB`).
 //!
 //! Units are named in the fields: millimetres and pixels for the planar calibrations (as in the
@@ -36,6 +38,7 @@ mod lm;
 mod nine_point;
 mod pixel;
 mod target_pose;
+mod zhang;
 
 pub use active::{active_vision_calibration, ActiveCalibration, ActiveStation};
 pub use csv::{parse_pairs_csv, read_pairs_csv, PAIRS_CSV_HEADER};
@@ -44,3 +47,4 @@ pub use hand_eye::{calibrate_hand_eye, motion_residuals, park_martin, HandEye, H
 pub use nine_point::{fit_nine_point, DroppedPair, NinePointFit, OutlierRule, PixelToRobot, PointPair};
 pub use pixel::{pixel_scale, rounded_rect_perimeter, PixelScale};
 pub use target_pose::{estimate_target_pose, PinholeIntrinsics, TargetPose};
+pub use zhang::{calibrate_stereo, calibrate_zhang, CameraModel, LensTerms, StereoCalibration, ZhangCalibration};

@@ -103,7 +103,7 @@ pub(crate) fn reprojection_stats(intrinsics: &PinholeIntrinsics, target_in_camer
 }
 
 /// Homography from target-plane points to normalised image points (Hartley-normalised DLT).
-fn homography(target: &[Point2<f64>], image: &[Vector2<f64>]) -> Matrix3<f64> {
+pub(crate) fn homography(target: &[Point2<f64>], image: &[Vector2<f64>]) -> Matrix3<f64> {
     let tt = similarity_normaliser(&target.iter().map(|p| p.coords).collect::<Vec<_>>());
     let ti = similarity_normaliser(image);
     let mut a = DMatrix::zeros(2 * target.len(), 9);
@@ -137,7 +137,7 @@ fn similarity_normaliser(points: &[Vector2<f64>]) -> Matrix3<f64> {
 
 /// `H ∝ [r1 r2 t]`: scale so that the rotation columns have unit length, put the target in front
 /// of the camera, and project the rotation onto SO(3).
-fn pose_from_homography(h: &Matrix3<f64>) -> Isometry3<f64> {
+pub(crate) fn pose_from_homography(h: &Matrix3<f64>) -> Isometry3<f64> {
     let (h1, h2, h3) = (h.column(0).into_owned(), h.column(1).into_owned(), h.column(2).into_owned());
     let mut s = 2.0 / (h1.norm() + h2.norm());
     if h3.z * s < 0.0 {

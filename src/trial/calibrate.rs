@@ -410,7 +410,7 @@ pub fn nominal_camera_in_flange() -> Isometry3<f64> {
 
 /// A look-at pose in the target frame: the camera at `eye` looking at `aim`, its x axis as near
 /// the target's x as the view direction allows, then rolled by `roll` about the optical axis.
-fn look_at(eye: nalgebra::Vector3<f64>, aim: nalgebra::Vector3<f64>, roll: f64) -> Isometry3<f64> {
+pub(crate) fn look_at(eye: nalgebra::Vector3<f64>, aim: nalgebra::Vector3<f64>, roll: f64) -> Isometry3<f64> {
     use nalgebra::{Matrix3, Rotation3, UnitQuaternion};
     let z = (aim - eye).normalize();
     let x_ref = Vector3::x();

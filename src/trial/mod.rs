@@ -12,6 +12,7 @@
 pub mod calibrate;
 pub mod imaging;
 pub mod overlay;
+pub mod zhang;
 
 use std::time::Instant;
 
@@ -71,6 +72,15 @@ pub enum TrialError {
         /// Which station.
         station: usize,
         /// What the vision said.
+        reason: String,
+    },
+    /// A camera calibration from views of a target (Zhang's method) failed: a view whose board
+    /// was not found, or views that do not determine the camera.
+    #[error("camera calibration{}: {reason}", view.map(|v| format!(", view {v}")).unwrap_or_default())]
+    CameraCalibration {
+        /// Which view, when one view failed.
+        view: Option<usize>,
+        /// What the vision or the calibration said.
         reason: String,
     },
     /// The simulation did not reach a state it waited for.
