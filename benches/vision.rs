@@ -1,7 +1,9 @@
 //! Criterion benches of the vision pipeline, single thread: the offline measurement on a
-//! 2592×1944 frame and the online location on a 720×540 frame (synthetic scenes, noise σ = 3).
+//! 2592×1944 frame and the online location on a 720×540 frame (synthetic scenes, noise σ = 3);
+//! the checkerboard corners (9 × 6, sub-pixel) on a 2592×1944 image.
 
-use celltwin::vision::synth::{offline_scene, online_scene, OFFLINE_MM_PER_PX, ONLINE_MM_PER_PX};
+use celltwin::vision::checkerboard::{find_checkerboard, Checkerboard};
+use celltwin::vision::synth::{checkerboard_image, offline_scene, online_scene, OFFLINE_MM_PER_PX, ONLINE_MM_PER_PX};
 use celltwin::vision::{analyze, locate, LocateParams, OfflineParams, Template};
 use criterion::{criterion_group, criterion_main, Criterion};
 
@@ -19,9 +21,15 @@ fn online_locate(c: &mut Criterion) {
     c.bench_function("online_locate_720x540", |b| b.iter(|| locate(std::hint::black_box(&img), &template, &params).unwrap()));
 }
 
+fn checkerboard_corners(c: &mut Criterion) {
+    let img = checkerboard_image((10, 7), 190.0, [346.3, 312.8], (2592, 1944));
+    let board = Checkerboard { nx: 9, ny: 6 };
+    c.bench_function("checkerboard_9x6_2592x1944", |b| b.iter(|| find_checkerboard(std::hint::black_box(&img), &board).unwrap()));
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(20);
-    targets = offline_pipeline, online_locate
+    targets = offline_pipeline, online_locate, checkerboard_corners
 }
 criterion_main!(benches);
