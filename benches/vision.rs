@@ -2,9 +2,11 @@
 //! 2592×1944 frame (the rectangle fit of a part without a model, and the registration of a frame
 //! model's outline, convex and not) and the online location on a 720×540 frame (the corner view
 //! at 0.04 mm/px, and the whole frame at the twin cell's 0.245 mm/px by the template's search
-//! and by the segmented outline); synthetic scenes, noise σ = 3.
+//! and by the segmented outline); synthetic scenes, noise σ = 3; the checkerboard corners (9 × 6,
+//! sub-pixel) on a 2592×1944 image.
 
-use celltwin::vision::synth::{notched_offline_scene, offline_scene, online_scene, FrameScene, CELL_ONLINE_MM_PER_PX, OFFLINE_MM_PER_PX, ONLINE_MM_PER_PX};
+use celltwin::vision::checkerboard::{find_checkerboard, Checkerboard};
+use celltwin::vision::synth::{checkerboard_image, notched_offline_scene, offline_scene, online_scene, FrameScene, CELL_ONLINE_MM_PER_PX, OFFLINE_MM_PER_PX, ONLINE_MM_PER_PX};
 use celltwin::vision::{analyze, analyze_frame, locate, locate_outline, LocateParams, ModelFit, OfflineParams, OutlineModel, Template, TurnCheck};
 use criterion::{criterion_group, criterion_main, Criterion};
 
@@ -46,9 +48,15 @@ fn online_locate(c: &mut Criterion) {
     c.bench_function("online_locate_outline_cell_notched_720x540", |b| b.iter(|| locate_outline(std::hint::black_box(&img), &template, &params).unwrap()));
 }
 
+fn checkerboard_corners(c: &mut Criterion) {
+    let img = checkerboard_image((10, 7), 190.0, [346.3, 312.8], (2592, 1944));
+    let board = Checkerboard { nx: 9, ny: 6 };
+    c.bench_function("checkerboard_9x6_2592x1944", |b| b.iter(|| find_checkerboard(std::hint::black_box(&img), &board).unwrap()));
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(20);
-    targets = offline_pipeline, online_locate
+    targets = offline_pipeline, online_locate, checkerboard_corners
 }
 criterion_main!(benches);

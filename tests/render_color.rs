@@ -26,7 +26,7 @@ fn colored_scene(renderer: &Renderer, scenario: &Scenario) -> (ColorScene, Camer
         ],
         light: RingLight { intensity: 1.0, radius_m: 0.037, ambient: 0.05, working_distance_m: 0.4 },
     };
-    let intrinsics = Intrinsics { width: 320, height: 240, fx: 300.0, fy: 300.0, cx: 159.5, cy: 119.5, k1: 0.0, k2: 0.0 };
+    let intrinsics = Intrinsics { width: 320, height: 240, fx: 300.0, fy: 300.0, cx: 159.5, cy: 119.5, k1: 0.0, k2: 0.0, k3: 0.0, p1: 0.0, p2: 0.0 };
     let mut camera = Camera::looking_down(intrinsics, Vector3::new(0.02, 0.03, 0.4), 0.3);
     camera.pose_world_from_camera = Isometry3::rotation(Vector3::x() * 0.25) * camera.pose_world_from_camera;
     (scene, camera)
@@ -74,7 +74,7 @@ fn colour_noise_has_the_requested_sigma_in_each_channel_independently_and_follow
         instances: vec![ColorInstance { mesh: plate, pose_world_from_model: Isometry3::translation(0.0, 0.0, -0.01), albedo_rgb: [100.0 / 255.0, 60.0 / 255.0, 140.0 / 255.0], albedo_ir: 0.5 }],
         light: RingLight { intensity: 0.0, radius_m: 0.0, ambient: 1.0, working_distance_m: 0.4 },
     };
-    let intrinsics = Intrinsics { width: 256, height: 192, fx: 200.0, fy: 200.0, cx: 127.5, cy: 95.5, k1: 0.0, k2: 0.0 };
+    let intrinsics = Intrinsics { width: 256, height: 192, fx: 200.0, fy: 200.0, cx: 127.5, cy: 95.5, k1: 0.0, k2: 0.0, k3: 0.0, p1: 0.0, p2: 0.0 };
     let camera = Camera::looking_down(intrinsics, Vector3::new(0.0, 0.0, 0.3), 0.0);
     let sensor = Sensor { noise_sigma: 5.0, ..Sensor::IDEAL };
     let render = |seed| renderer.render_color(&scene, &camera, &sensor, &mut ChaCha8Rng::seed_from_u64(seed)).unwrap();

@@ -27,7 +27,7 @@ fn disk_centroids_match_the_projection_of_their_centres() {
     // The finest anti-aliasing (64 coverage samples per pixel), so that the sample pattern does
     // not bias the centroid: this test guards the projection.
     let renderer = Renderer::new(Antialiasing::sampled(4, 4)).expect("a graphics adapter (GPU, llvmpipe or lavapipe)");
-    let intrinsics = Intrinsics { width: 640, height: 480, fx: 1000.0, fy: 1100.0, cx: 300.3, cy: 250.7, k1: 0.0, k2: 0.0 };
+    let intrinsics = Intrinsics { width: 640, height: 480, fx: 1000.0, fy: 1100.0, cx: 300.3, cy: 250.7, k1: 0.0, k2: 0.0, k3: 0.0, p1: 0.0, p2: 0.0 };
     let camera = Camera::looking_down(intrinsics, Vector3::new(0.01, -0.02, 0.5), 0.3);
     // A disk of 4 mm radius (8–9 px), its top face 0.5 m below the camera; 1 µm thin, so that
     // its wall, seen off-axis, does not shift the centroid.
@@ -51,7 +51,7 @@ fn disk_centroids_match_the_projection_of_their_centres() {
 #[test]
 fn distorted_render_matches_the_distorted_projection() {
     let renderer = Renderer::new(Antialiasing::sampled(4, 4)).expect("a graphics adapter (GPU, llvmpipe or lavapipe)");
-    let intrinsics = Intrinsics { width: 640, height: 480, fx: 1000.0, fy: 1000.0, cx: 319.5, cy: 239.5, k1: -0.3, k2: 0.1 };
+    let intrinsics = Intrinsics { width: 640, height: 480, fx: 1000.0, fy: 1000.0, cx: 319.5, cy: 239.5, k1: -0.3, k2: 0.1, k3: 0.0, p1: 0.0, p2: 0.0 };
     let camera = Camera::looking_down(intrinsics, Vector3::new(0.0, 0.0, 0.5), 0.0);
     let disk = Shape::Circle { center: P2::origin(), radius: 3e-3 }.to_polygon(1e-7);
     let mesh = renderer.upload(&Mesh::extruded("disk", &disk, &[], -1e-6, 0.0).unwrap()).unwrap();
@@ -70,4 +70,27 @@ fn distorted_render_matches_the_distorted_projection() {
     println!("distortion shift {shift:.2} px, centroid error {error:.4} px");
     assert!(shift > 3.0, "the test disk must move visibly: {shift} px");
     assert!(error < 0.1, "centroid {found:?} vs distorted projection {distorted:?} (ideal {ideal:?})");
+}
+
+#[test]
+fn zero_distortion_leaves_the_render_byte_identical_to_the_ideal_pinhole() {
+    // The shipped cameras have no lens keys: all five coefficients default to zero.
+    let cameras = celltwin::scenario::Cameras::default();
+    for spec in [&cameras.offline, &cameras.online] {
+        assert!(!Intrinsics::from_spec(spec).is_distorted());
+    }
+    let renderer = Renderer::new(Antialiasing::ANALYTIC_EDGES).expect("a graphics adapter (GPU, llvmpipe or lavapipe)");
+    let intrinsics = Intrinsics::from_spec(&cameras.online);
+    let camera = Camera::looking_down(intrinsics, Vector3::new(0.0, 0.0, 0.5), 0.2);
+    let plate = Shape::Rect { center: P2::origin(), size: [0.03, 0.02], angle: 0.3, corner_radius: 2e-3 }.to_polygon(1e-6);
+    let mesh = renderer.upload(&Mesh::extruded("plate", &plate, &[], -1e-3, 0.0).unwrap()).unwrap();
+    let light = RingLight { intensity: 0.6, radius_m: 0.05, ambient: 0.2, working_distance_m: 0.5 };
+    let scene = Scene { instances: vec![Instance { mesh, pose_world_from_model: Isometry3::translation(0.004, -0.003, 0.0), albedo: 0.9 }], light };
+    let sensor = celltwin::render::Sensor { gain: 1.0, noise_sigma: 0.0, defocus_px: 0.0 };
+    let render = |camera: &Camera| renderer.render(&scene, camera, &sensor, false, &mut rand_chacha::ChaCha8Rng::seed_from_u64(3)).unwrap().image.into_raw();
+    let ideal = renderer.render_ideal(&scene, &camera, 1.0, false).unwrap().image.into_raw();
+    assert!(render(&camera) == ideal, "a lens with every coefficient zero changed the render");
+    // The comparison sees a lens of p1 = 5e-3 (it moves the plate's edges by about 0.1 px).
+    let decentred = Camera { intrinsics: Intrinsics { p1: 5e-3, ..intrinsics }, ..camera };
+    assert!(render(&decentred) != ideal);
 }

@@ -152,7 +152,7 @@ pub struct RgbdCamera {
 
 fn pinhole(resolution: [u32; 2], focal_px: f64) -> Intrinsics {
     let [width, height] = resolution;
-    Intrinsics { width, height, fx: focal_px, fy: focal_px, cx: (width as f64 - 1.0) / 2.0, cy: (height as f64 - 1.0) / 2.0, k1: 0.0, k2: 0.0 }
+    Intrinsics { width, height, fx: focal_px, fy: focal_px, cx: (width as f64 - 1.0) / 2.0, cy: (height as f64 - 1.0) / 2.0, k1: 0.0, k2: 0.0, k3: 0.0, p1: 0.0, p2: 0.0 }
 }
 
 fn at_mm(p: [f64; 3]) -> Isometry3<f64> {

@@ -329,6 +329,9 @@ pub fn hand_eye_camera_spec() -> crate::scenario::CameraSpec {
         noise_sigma: 2.0,
         k1: 0.0,
         k2: 0.0,
+        k3: 0.0,
+        p1: 0.0,
+        p2: 0.0,
         gain: 1.0,
         defocus_px: 0.0,
     }
@@ -408,7 +411,7 @@ pub fn nominal_camera_in_flange() -> Isometry3<f64> {
 
 /// A look-at pose in the target frame: the camera at `eye` looking at `aim`, its x axis as near
 /// the target's x as the view direction allows, then rolled by `roll` about the optical axis.
-fn look_at(eye: nalgebra::Vector3<f64>, aim: nalgebra::Vector3<f64>, roll: f64) -> Isometry3<f64> {
+pub(crate) fn look_at(eye: nalgebra::Vector3<f64>, aim: nalgebra::Vector3<f64>, roll: f64) -> Isometry3<f64> {
     use nalgebra::{Matrix3, Rotation3, UnitQuaternion};
     let z = (aim - eye).normalize();
     let x_ref = Vector3::x();

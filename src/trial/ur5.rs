@@ -92,6 +92,9 @@ fn color_camera_spec(scenario: &Scenario, rgbd: &RgbdCamera) -> CameraSpec {
         noise_sigma: r.color_noise_sigma,
         k1: 0.0,
         k2: 0.0,
+        k3: 0.0,
+        p1: 0.0,
+        p2: 0.0,
         gain: r.color_gain,
         defocus_px: 0.0,
     }

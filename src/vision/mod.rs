@@ -15,7 +15,8 @@
 //! matching of the types), [`skeleton`]
 //! (medial axis split into segments), [`change`] (change detection in a region of attention),
 //! [`stereo`] (depth from a rectified infrared pair by block matching, deprojection, registration
-//! to the colour imager: seed 001 eqs. 5–7), and [`synth`] (exactly known anti-aliased test scenes for tests, benches and accuracy sweeps).
+//! to the colour imager: seed 001 eqs. 5–7), [`checkerboard`] (a calibration checkerboard's inner
+//! corners, sub-pixel), and [`synth`] (exactly known anti-aliased test scenes for tests, benches and accuracy sweeps).
 //!
 //! ```
 //! use celltwin::vision::{analyze, synth::offline_scene, OfflineParams};
@@ -28,6 +29,7 @@
 //! ```
 
 pub mod change;
+pub mod checkerboard;
 pub mod contours;
 pub mod edges;
 pub mod fit;
