@@ -77,9 +77,11 @@ fn a_servo_command_moves_the_setpoints_linearly_over_its_duration() {
     w.port().move_arm(q1, 0.5).unwrap();
     w.run_for(0.25);
     let mid = w.port().observe_arm().unwrap().joints_rad;
+    // The drives' reference filter (6 Hz, critically damped, rates fed forward) leaves a transient
+    // of a few mrad on these 0.2–0.4 rad/s ramps; a step instead of a ramp would be 100 mrad off.
     for j in 0..6 {
         let want = (q0[j] + q1[j]) / 2.0;
-        assert!((mid[j] - want).abs() < 2e-3, "joint {j} at {} halfway, not {want}", mid[j]);
+        assert!((mid[j] - want).abs() < 4e-3, "joint {j} at {} halfway, not {want}", mid[j]);
     }
     w.run_for(0.35);
     let end = w.port().observe_arm().unwrap().joints_rad;

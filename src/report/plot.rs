@@ -63,8 +63,12 @@ pub fn line_plot(title: &str, x_label: &str, y_label: &str, series: &[Series]) -
         for w in s.points.windows(2) {
             let (a, z) = (w[0], w[1]);
             if [a.0, a.1, z.0, z.1].iter().all(|v| v.is_finite()) {
-                draw_line_segment_mut(&mut img, (px(a.0) as f32, py(a.1) as f32), (px(z.0) as f32, py(z.1) as f32), s.colour);
-                draw_line_segment_mut(&mut img, (px(a.0) as f32, py(a.1) as f32 + 1.0), (px(z.0) as f32, py(z.1) as f32 + 1.0), s.colour);
+                // Two pixels thick (the second line one below), kept right of the y axis and above
+                // the x axis (the line's rasteriser may round a pixel outward).
+                let u = |x: f64| (px(x) as f32).max(l + 1.0);
+                let below = |y: f64| (py(y) as f32 + 1.0).min(b - 1.0);
+                draw_line_segment_mut(&mut img, (u(a.0), py(a.1) as f32), (u(z.0), py(z.1) as f32), s.colour);
+                draw_line_segment_mut(&mut img, (u(a.0), below(a.1)), (u(z.0), below(z.1)), s.colour);
             }
         }
     }
@@ -187,6 +191,7 @@ mod tests {
         let reds: Vec<(u32, u32)> = img.enumerate_pixels().filter(|(_, _, p)| **p == red).map(|(x, y, _)| (x, y)).collect();
         assert!(reds.len() > 300, "{} red pixels", reds.len());
         // Every red pixel but the legend's lies within the plotting area.
-        assert!(reds.iter().filter(|(x, y)| (*x as i32) < LEFT || (*y as i32) > HEIGHT as i32 - BOTTOM).count() == 0);
+        let outside: Vec<_> = reds.iter().filter(|(x, y)| (*x as i32) < LEFT || (*y as i32) > HEIGHT as i32 - BOTTOM).collect();
+        assert!(outside.is_empty(), "{outside:?}");
     }
 }

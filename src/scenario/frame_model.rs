@@ -23,8 +23,9 @@ const CHECK_SAGITTA_M: f64 = 1e-6;
 /// A frame's length and width (its outline's extents) lie in this range, mm: no phone's
 /// mid-frame (nor a tablet's) lies outside it.
 pub const OUTLINE_RANGE_MM: [f64; 2] = [10.0, 400.0];
-/// A frame's thickness lies in this range, mm.
-pub const THICKNESS_RANGE_MM: [f64; 2] = [0.1, 20.0];
+/// A frame's (or a belt part's) thickness lies in this range, mm: phone frames are a few mm,
+/// seed 001's blocks on the UR5 cell's belt 30 mm.
+pub const THICKNESS_RANGE_MM: [f64; 2] = [0.1, 50.0];
 /// A frame's density lies in this range, kg/m³ (plastics to tungsten).
 pub const DENSITY_RANGE_KG_M3: [f64; 2] = [100.0, 25_000.0];
 /// The least web a model may ask for lies in this range, mm.
@@ -468,7 +469,7 @@ points_mm = [[60.0, 20.0], [66.0, 20.0], [63.0, 26.0]]
             (GOOD.replace("width_mm = 70.8", "width_mm = 0.5"), "outline.width_mm", "from 10 to 400"),
             (GOOD.replace("radius_mm = 2.4", "radius_mm = 1e-9"), "holes[0].radius_mm", "at least 0.1 mm across"),
             (GOOD.replace("width_mm = 4.0", "width_mm = 0.05"), "holes[1].width_mm", "at least 0.1 mm across"),
-            (GOOD.replace("thickness_mm = 1.5", "thickness_mm = 1e300"), "thickness_mm", "from 0.1 to 20"),
+            (GOOD.replace("thickness_mm = 1.5", "thickness_mm = 1e300"), "thickness_mm", "from 0.1 to 50"),
             (GOOD.replace("name = \"frame-a\"", "name = \"frame-a\"\ndensity_kg_m3 = 1e9"), "density_kg_m3", "from 100 to 25000"),
             (GOOD.replace("points_mm = [[60.0, 20.0], [66.0, 20.0], [63.0, 26.0]]", "points_mm = [[60.0, 20.0], [66.0, 20.0], [63.0, 20.00001]]"), "holes[3].points_mm", "at least 0.1 mm across"),
         ];
