@@ -118,15 +118,18 @@ pub fn run<R: TrialRunner>(plan: &Plan, runner: &R, dir: &Path, opts: &SweepOpti
             });
         }
         drop(tx);
+        // After a runner's error the workers stop, and the trials still in flight that finish are
+        // written (a finished trial is never lost); after a write error nothing more is written.
+        let mut write_failed = false;
         for result in rx {
-            // After the first error nothing more is written: the workers are stopping.
-            if first_error.is_some() {
-                continue;
-            }
-            let written = result.and_then(|rec| {
-                let failed = !rec.outcome.success;
-                appender.append(rec).map(|()| failed)
-            });
+            let written = match result {
+                Ok(rec) if !write_failed => {
+                    let failed = !rec.outcome.success;
+                    appender.append(rec).map(|()| failed).inspect_err(|_| write_failed = true)
+                }
+                Ok(_) => continue,
+                Err(e) => Err(e),
+            };
             match written {
                 Ok(failed) => {
                     status.done += 1;
