@@ -300,7 +300,7 @@ mod tests {
             .unzip()
     }
 
-    fn truth() -> CameraModel {
+    fn known_camera() -> CameraModel {
         CameraModel {
             intrinsics: PinholeIntrinsics { fx_px: 2400.0, fy_px: 2410.0, cx_px: 655.0, cy_px: 470.0 },
             lens: BrownConrady { k1: -0.2, k2: 0.15, k3: 0.0, p1: 1e-3, p2: -5e-4 },
@@ -310,9 +310,9 @@ mod tests {
     #[test]
     fn recovers_intrinsics_and_distortion_exactly_from_exact_points() {
         let mut rng = ChaCha8Rng::seed_from_u64(1);
-        let (_, views) = views(&truth(), 8, 0.0, &mut rng);
+        let (_, views) = views(&known_camera(), 8, 0.0, &mut rng);
         let cal = calibrate_zhang(&grid(), &views, LensTerms::STANDARD).unwrap();
-        let (k, t) = (cal.camera.intrinsics, truth().intrinsics);
+        let (k, t) = (cal.camera.intrinsics, known_camera().intrinsics);
         assert!(cal.rms_px < 1e-6, "rms {}", cal.rms_px);
         assert!((k.fx_px - t.fx_px).abs() < 1e-4 && (k.fy_px - t.fy_px).abs() < 1e-4 && (k.cx_px - t.cx_px).abs() < 1e-4 && (k.cy_px - t.cy_px).abs() < 1e-4, "{k:?}");
         assert!((cal.camera.lens.k1 + 0.2).abs() < 1e-6 && (cal.camera.lens.p1 - 1e-3).abs() < 1e-8, "{:?}", cal.camera.lens);
@@ -323,7 +323,7 @@ mod tests {
     #[test]
     fn stereo_recovers_the_relative_pose_exactly_from_exact_points() {
         let mut rng = ChaCha8Rng::seed_from_u64(2);
-        let left_cam = truth();
+        let left_cam = known_camera();
         let right_cam = CameraModel { intrinsics: PinholeIntrinsics { fx_px: 2390.0, fy_px: 2395.0, cx_px: 640.0, cy_px: 480.0 }, lens: BrownConrady { k1: -0.1, ..BrownConrady::NONE } };
         let left_in_right = Isometry3::new(Vector3::new(-0.12, 0.002, 0.003), Vector3::new(0.01, 0.08, -0.005));
         let (poses, left) = views(&left_cam, 10, 0.0, &mut rng);
@@ -338,7 +338,7 @@ mod tests {
     #[test]
     fn parallel_views_are_refused() {
         // Three views of the target face-on at different distances: the closed form is singular.
-        let camera = CameraModel { lens: BrownConrady::NONE, ..truth() };
+        let camera = CameraModel { lens: BrownConrady::NONE, ..known_camera() };
         let views: Vec<Vec<Point2<f64>>> = [0.4, 0.5, 0.6].iter().map(|&z| grid().iter().map(|p| camera.project(&Point3::new(p.x, p.y, z)).unwrap()).collect()).collect();
         assert!(matches!(calibrate_zhang(&grid(), &views, LensTerms { radial: 0, tangential: false }), Err(CalibError::NotDetermined { .. })));
     }

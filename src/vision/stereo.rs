@@ -791,14 +791,14 @@ mod tests {
         let normal = Normal::new(0.0, noise.max(1e-9)).unwrap();
         let level = |t: f64, rng: &mut ChaCha8Rng| (40.0 + if textured { 150.0 * t } else { 0.0 } + normal.sample(rng)).round().clamp(0.0, 255.0) as u8;
         let in_front = |x: f64| front.as_ref().is_some_and(|(s, _)| s.contains(&x));
-        let mut truth = Vec::new();
+        let mut exact_disparity = Vec::new();
         let left = GrayImage::from_fn(W, H, |x, y| {
             let (x, y) = (x as f64, y as f64);
             let (t, d) = match &front {
                 Some((_, d)) if in_front(x) => (fore.at(x, y), *d),
                 _ => (back.at(x, y), d_back),
             };
-            truth.push(d);
+            exact_disparity.push(d);
             image::Luma([level(t, &mut rng)])
         });
         // The right pixel at column xr sees the foreground where xr + d_front falls in the strip.
@@ -810,7 +810,7 @@ mod tests {
             };
             image::Luma([level(t, &mut rng)])
         });
-        (left, right, truth)
+        (left, right, exact_disparity)
     }
 
     fn params() -> StereoParams {
@@ -851,7 +851,7 @@ mod tests {
         // A foreground strip at disparity 44 over a background at 20: left of the strip (in the
         // left image), 24 columns of background are hidden from the right imager.
         let strip = 120.0..180.0;
-        let (left, right, truth) = pair(20.0, Some((strip.clone(), 44.0)), true, 2.0, 5);
+        let (left, right, exact_disparity) = pair(20.0, Some((strip.clone(), 44.0)), true, 2.0, 5);
         let disparity = StereoMatcher::new().disparity(&left, &right, &params()).unwrap();
         let (mut occluded, mut occluded_holes, mut matched, mut wrong) = (0, 0, 0, 0);
         for (x, y, p) in disparity.enumerate_pixels() {
@@ -866,7 +866,7 @@ mod tests {
             }
             if p.0[0] > 0.0 {
                 matched += 1;
-                wrong += ((p.0[0] as f64 - truth[(y * W + x) as usize]).abs() > 1.0) as u32;
+                wrong += ((p.0[0] as f64 - exact_disparity[(y * W + x) as usize]).abs() > 1.0) as u32;
             }
         }
         assert!(occluded_holes as f64 > 0.9 * occluded as f64, "{occluded_holes} of {occluded} occluded pixels are holes");
