@@ -19,6 +19,7 @@ pub mod arm;
 pub mod changeover;
 pub mod cycle;
 pub mod guidance;
+pub mod stereo_grasp;
 pub mod tracking;
 
 use image::GrayImage;

@@ -32,6 +32,7 @@
 pub mod area;
 mod indexed;
 mod search;
+pub mod two_finger;
 
 use crate::geom::{P2, Polygon};
 

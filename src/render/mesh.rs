@@ -143,6 +143,76 @@ impl Mesh {
         }
     }
 
+    /// A solid of revolution about z: `profile` is its outline `(r, z)` from the bottom pole
+    /// (r = 0) to the top pole (r = 0), m, turned in `segments` steps. Shared vertices with
+    /// smooth normals (a curved surface shows no crease, so it has no feature edges).
+    pub fn revolved(name: &str, profile: &[[f64; 2]], segments: usize) -> Result<Mesh, RenderError> {
+        let invalid = |problem: String| RenderError::InvalidMesh { name: name.to_string(), problem };
+        if profile.len() < 3 || segments < 3 || profile.first().is_none_or(|p| p[0] != 0.0) || profile.last().is_none_or(|p| p[0] != 0.0) {
+            return Err(invalid(format!("a profile of {} points from pole to pole in {segments} segments is needed", profile.len())));
+        }
+        let mut mesh = Mesh::default();
+        let n = profile.len();
+        for (i, p) in profile.iter().enumerate() {
+            // The profile's tangent from its neighbours; the outward normal is it turned by −90°.
+            let (a, b) = (profile[i.saturating_sub(1)], profile[(i + 1).min(n - 1)]);
+            let (dr, dz) = (b[0] - a[0], b[1] - a[1]);
+            let len = dr.hypot(dz).max(1e-300);
+            let (nr, nz) = (dz / len, -dr / len);
+            for k in 0..segments {
+                let t = std::f64::consts::TAU * k as f64 / segments as f64;
+                let normal = if p[0] == 0.0 { [0.0, 0.0, nz.signum() as f32] } else { [(nr * t.cos()) as f32, (nr * t.sin()) as f32, nz as f32] };
+                mesh.vertices.push(vertex([p[0] * t.cos(), p[0] * t.sin(), p[1]], normal));
+            }
+        }
+        let at = |i: usize, k: usize| (i * segments + k % segments) as u32;
+        for i in 0..n - 1 {
+            for k in 0..segments {
+                // Counter-clockwise seen from outside (the profile runs upwards, k turns anticlockwise).
+                let (a, b, c, d) = (at(i, k), at(i, k + 1), at(i + 1, k + 1), at(i + 1, k));
+                if profile[i][0] > 0.0 {
+                    mesh.indices.extend([a, b, c]);
+                }
+                if profile[i + 1][0] > 0.0 {
+                    mesh.indices.extend([a, c, d]);
+                }
+            }
+        }
+        if mesh.indices.is_empty() {
+            return Err(invalid("the profile encloses nothing".into()));
+        }
+        Ok(mesh)
+    }
+
+    /// A sphere of `radius_m` centred at z = `radius_m` (resting on z = 0).
+    pub fn sphere(radius_m: f64) -> Result<Mesh, RenderError> {
+        Mesh::capsule(radius_m, 0.0)
+    }
+
+    /// A capsule along z: a cylinder of `radius_m` and `length_m` between two hemispheres,
+    /// resting on z = 0 (its total height `length_m + 2 radius_m`).
+    pub fn capsule(radius_m: f64, length_m: f64) -> Result<Mesh, RenderError> {
+        let rings = revolved_rings(radius_m);
+        let mut profile = Vec::with_capacity(2 * rings + 2);
+        for k in 0..=rings {
+            let a = -std::f64::consts::FRAC_PI_2 + std::f64::consts::FRAC_PI_2 * k as f64 / rings as f64;
+            profile.push([radius_m * a.cos(), radius_m * (1.0 + a.sin())]);
+        }
+        for k in 0..=rings {
+            let a = std::f64::consts::FRAC_PI_2 * k as f64 / rings as f64;
+            profile.push([radius_m * a.cos(), length_m + radius_m * (1.0 + a.sin())]);
+        }
+        let first = profile.first_mut().expect("rings");
+        first[0] = 0.0;
+        let last = profile.last_mut().expect("rings");
+        last[0] = 0.0;
+        if length_m == 0.0 {
+            // The two equators coincide.
+            profile.remove(rings + 1);
+        }
+        Mesh::revolved("capsule", &profile, 4 * rings)
+    }
+
     /// Add another mesh's triangles to this one.
     pub fn append(&mut self, other: Mesh) {
         let base = self.vertices.len() as u32;
@@ -218,6 +288,13 @@ impl Mesh {
 
 /// Fold angle above which a mesh edge is a feature edge (see [`Mesh::feature_edges`]).
 pub const FEATURE_ANGLE_RAD: f64 = 20.0 * std::f64::consts::PI / 180.0;
+
+/// Rings per quarter turn of a revolved surface of `radius_m`: chords within [`MESH_SAGITTA_M`]
+/// × 25 (a smooth silhouette has no crease to hold to the analytic budget), 8–64.
+fn revolved_rings(radius_m: f64) -> usize {
+    let step = 2.0 * (1.0 - 25.0 * MESH_SAGITTA_M / radius_m.max(1e-9)).clamp(-1.0, 1.0).acos();
+    ((std::f64::consts::FRAC_PI_2 / step.max(1e-9)).ceil() as usize).clamp(8, 64)
+}
 
 fn vertex(p: [f64; 3], normal: [f32; 3]) -> Vertex {
     Vertex { position: p.map(|v| v as f32), normal }

@@ -9,6 +9,7 @@
 pub mod dxf;
 pub mod error;
 pub mod frame_model;
+pub mod stereo;
 
 use std::path::{Path, PathBuf};
 

@@ -13,6 +13,7 @@ pub mod calibrate;
 pub mod forensics;
 pub mod imaging;
 pub mod overlay;
+pub mod stereo;
 pub mod ur5;
 pub mod zhang;
 

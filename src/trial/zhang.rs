@@ -32,6 +32,8 @@ const INK_THICKNESS_M: f64 = 1e-6;
 const IMAGE_MARGIN_PX: f64 = 12.0;
 /// Poses drawn per view before giving up on keeping the board in the image.
 const POSE_ATTEMPTS: usize = 200;
+/// Times a view whose board the detector misses is retaken.
+const VIEW_RETAKES: usize = 5;
 
 /// A printed checkerboard: `squares` (columns, rows; one even, one odd) of `square_m`, the square
 /// at the board's −x, −y corner dark, with a margin of one square of paper.
@@ -151,44 +153,55 @@ pub struct StereoRun {
     pub detection_rms_px: f64,
 }
 
-/// How the twin holds the board: `views` poses at distances that make the board fill about
+/// How the twin holds the board for view `v` of `views`: at distances that make the board fill about
 /// two thirds of the image width face-on, tilted 10–40° at spread azimuths, rolled ±30°; views
 /// 1–4 of every 5 push the board's image towards one of the image's corners (the distortion is
 /// largest there, and a real technician covers them), view 0 keeps it central. Every pose keeps
 /// the whole board inside every camera of `rig` (camera poses relative to the first); a pose
 /// that does not fit is retried with a smaller offset from a larger distance.
-fn board_poses(cameras: &[Intrinsics], rig: &[Isometry3<f64>], board: &Board, views: usize, rng: &mut ChaCha8Rng) -> Result<Vec<Isometry3<f64>>, TrialError> {
+fn board_pose(cameras: &[Intrinsics], rig: &[Isometry3<f64>], board: &Board, v: usize, views: usize, rng: &mut ChaCha8Rng) -> Result<Isometry3<f64>, TrialError> {
     let k = &cameras[0];
     let (width_m, height_m) = (board.squares.0 as f64 * board.square_m, board.squares.1 as f64 * board.square_m);
     let fill = 0.65;
     let distance = width_m / fill * k.fx / f64::from(k.width);
-    let mut poses = Vec::with_capacity(views);
-    for v in 0..views {
-        let quadrant = [(0.0, 0.0), (1.0, 1.0), (-1.0, 1.0), (-1.0, -1.0), (1.0, -1.0)][v % 5];
-        let mut found = None;
-        for attempt in 0..POSE_ATTEMPTS {
-            let shrink = 1.0 - attempt as f64 / POSE_ATTEMPTS as f64;
-            let azimuth = std::f64::consts::TAU * (v as f64 + rng.random_range(-0.3..=0.3)) / views as f64;
-            let tilt = rng.random_range(10.0f64..=40.0).to_radians();
-            let dir = Vector3::new(tilt.sin() * azimuth.cos(), tilt.sin() * azimuth.sin(), tilt.cos());
-            // Looking at `aim` puts the board's centre on the other side of the image's centre.
-            let aim = Vector3::new(-quadrant.0 * shrink * 0.3 * width_m + rng.random_range(-0.05..=0.05) * width_m, quadrant.1 * shrink * 0.3 * height_m + rng.random_range(-0.05..=0.05) * height_m, 0.0);
-            let eye = aim + dir * distance * rng.random_range(0.9..=1.15) * (2.0 - shrink);
-            let camera_in_board = super::calibrate::look_at(eye, aim, rng.random_range(-30.0f64..=30.0).to_radians());
-            let inside = cameras.iter().zip(rig).all(|(k, rel)| {
-                let cam = Camera { intrinsics: *k, pose_world_from_camera: camera_in_board * rel };
-                board.outline_m().iter().all(|p| {
-                    cam.project(p).is_some_and(|[u, v]| (IMAGE_MARGIN_PX..f64::from(k.width) - IMAGE_MARGIN_PX).contains(&u) && (IMAGE_MARGIN_PX..f64::from(k.height) - IMAGE_MARGIN_PX).contains(&v))
-                })
-            });
-            if inside {
-                found = Some(camera_in_board);
-                break;
-            }
+    let quadrant = [(0.0, 0.0), (1.0, 1.0), (-1.0, 1.0), (-1.0, -1.0), (1.0, -1.0)][v % 5];
+    for attempt in 0..POSE_ATTEMPTS {
+        let shrink = 1.0 - attempt as f64 / POSE_ATTEMPTS as f64;
+        let azimuth = std::f64::consts::TAU * (v as f64 + rng.random_range(-0.3..=0.3)) / views as f64;
+        let tilt = rng.random_range(10.0f64..=40.0).to_radians();
+        let dir = Vector3::new(tilt.sin() * azimuth.cos(), tilt.sin() * azimuth.sin(), tilt.cos());
+        // Looking at `aim` puts the board's centre on the other side of the image's centre.
+        let aim = Vector3::new(-quadrant.0 * shrink * 0.3 * width_m + rng.random_range(-0.05..=0.05) * width_m, quadrant.1 * shrink * 0.3 * height_m + rng.random_range(-0.05..=0.05) * height_m, 0.0);
+        let eye = aim + dir * distance * rng.random_range(0.9..=1.15) * (2.0 - shrink);
+        let camera_in_board = super::calibrate::look_at(eye, aim, rng.random_range(-30.0f64..=30.0).to_radians());
+        let inside = cameras.iter().zip(rig).all(|(k, rel)| {
+            let cam = Camera { intrinsics: *k, pose_world_from_camera: camera_in_board * rel };
+            board.outline_m().iter().all(|p| {
+                cam.project(p).is_some_and(|[u, v]| (IMAGE_MARGIN_PX..f64::from(k.width) - IMAGE_MARGIN_PX).contains(&u) && (IMAGE_MARGIN_PX..f64::from(k.height) - IMAGE_MARGIN_PX).contains(&v))
+            })
+        });
+        if inside {
+            return Ok(camera_in_board);
         }
-        poses.push(found.ok_or(TrialError::CameraCalibration { view: Some(v), reason: "no pose keeps the whole board in view".into() })?);
     }
-    Ok(poses)
+    Err(TrialError::CameraCalibration { view: Some(v), reason: "no pose keeps the whole board in view".into() })
+}
+
+/// View `v` of `views` in every camera of `rig`: a pose from [`board_pose`], rendered and its
+/// corners found in each camera; a pose whose board the detector does not find in every image
+/// (a view too oblique near a wide-angle lens' corner) is retaken, as a technician would, up to
+/// [`VIEW_RETAKES`] times. The corners per camera and the pose.
+fn take_view(meshes: &BoardMeshes, truth: &[Intrinsics], rig: &[Isometry3<f64>], sensor: &Sensor, board: &Board, v: usize, views: usize, rng: &mut ChaCha8Rng, timing: &mut [f64; 2]) -> Result<(Vec<Vec<Point2<f64>>>, Isometry3<f64>), TrialError> {
+    let mut last = None;
+    for _ in 0..=VIEW_RETAKES {
+        let pose = board_pose(truth, rig, board, v, views, rng)?;
+        let seen: Result<Vec<_>, _> = truth.iter().zip(rig).map(|(k, rel)| view_corners(meshes, &Camera { intrinsics: *k, pose_world_from_camera: pose * rel }, sensor, board, v, rng, timing)).collect();
+        match seen {
+            Ok(corners) => return Ok((corners, pose)),
+            Err(e) => last = Some(e),
+        }
+    }
+    Err(last.unwrap_or(TrialError::CameraCalibration { view: Some(v), reason: "no view taken".into() }))
 }
 
 /// Render one view and find the board's corners in it (pipeline side: the image only).
@@ -212,13 +225,12 @@ fn detection_error(camera: &Camera, board: &Board, detected: &[Point2<f64>]) -> 
 /// rendered views of `board`, fitting the distortion `terms`.
 pub fn zhang_calibration(renderer: &Renderer, truth: Intrinsics, sensor: &Sensor, board: &Board, views: usize, terms: LensTerms, rng: &mut ChaCha8Rng) -> Result<ZhangRun, TrialError> {
     let meshes = BoardMeshes::upload(renderer, board)?;
-    let poses = board_poses(&[truth], &[Isometry3::identity()], board, views, rng)?;
     let mut timing = [0.0; 2];
     let (mut detected, mut sq, mut count) = (Vec::with_capacity(views), 0.0, 0);
-    for (v, pose) in poses.iter().enumerate() {
-        let camera = Camera { intrinsics: truth, pose_world_from_camera: *pose };
-        let corners = view_corners(&meshes, &camera, sensor, board, v, rng, &mut timing)?;
-        let (s, n) = detection_error(&camera, board, &corners);
+    for v in 0..views {
+        let (mut corners, pose) = take_view(&meshes, &[truth], &[Isometry3::identity()], sensor, board, v, views, rng, &mut timing)?;
+        let corners = corners.remove(0);
+        let (s, n) = detection_error(&Camera { intrinsics: truth, pose_world_from_camera: pose }, board, &corners);
         (sq, count) = (sq + s, count + n);
         detected.push(corners);
     }
@@ -233,14 +245,12 @@ pub fn zhang_calibration(renderer: &Renderer, truth: Intrinsics, sensor: &Sensor
 pub fn stereo_calibration(renderer: &Renderer, truth: [Intrinsics; 2], left_in_right: Isometry3<f64>, sensor: &Sensor, board: &Board, views: usize, terms: LensTerms, rng: &mut ChaCha8Rng) -> Result<StereoRun, TrialError> {
     let meshes = BoardMeshes::upload(renderer, board)?;
     let rig = [Isometry3::identity(), left_in_right.inverse()];
-    let poses = board_poses(&truth, &rig, board, views, rng)?;
     let mut timing = [0.0; 2];
     let (mut detected, mut sq, mut count) = ([Vec::with_capacity(views), Vec::with_capacity(views)], 0.0, 0);
-    for (v, pose) in poses.iter().enumerate() {
-        for side in 0..2 {
-            let camera = Camera { intrinsics: truth[side], pose_world_from_camera: pose * rig[side] };
-            let corners = view_corners(&meshes, &camera, sensor, board, v, rng, &mut timing)?;
-            let (s, n) = detection_error(&camera, board, &corners);
+    for v in 0..views {
+        let (corners, pose) = take_view(&meshes, &truth, &rig, sensor, board, v, views, rng, &mut timing)?;
+        for (side, corners) in corners.into_iter().enumerate() {
+            let (s, n) = detection_error(&Camera { intrinsics: truth[side], pose_world_from_camera: pose * rig[side] }, board, &corners);
             (sq, count) = (sq + s, count + n);
             detected[side].push(corners);
         }

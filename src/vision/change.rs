@@ -86,6 +86,149 @@ pub fn detect_change(before: &GrayImage, after: &GrayImage, region: Region, para
     Ok(Change { changed: n >= params.min_changed_pixels, changed_pixels: n, bounding_box, mask })
 }
 
+/// Tuning of [`segment_placed`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SegmentParams {
+    /// Radius of the box mean both frames are smoothed with before they are compared, px.
+    pub smooth_radius: u32,
+    /// The threshold is this many times the noise of the difference, estimated in the region's
+    /// border band (where nothing has changed once the hand has gone) …
+    pub noise_factor: f64,
+    /// … and at least this, grey levels.
+    pub min_offset: u8,
+    /// Width of the region's border band, px.
+    pub band_px: u32,
+    /// Side of the square elements of the closing, then the opening, of the changed pixels, px.
+    pub close_size: u32,
+    /// See `close_size`.
+    pub open_size: u32,
+    /// Fewest pixels of a placed object.
+    pub min_area_px: usize,
+}
+
+impl Default for SegmentParams {
+    fn default() -> Self {
+        Self { smooth_radius: 1, noise_factor: 6.0, min_offset: 12, band_px: 16, close_size: 3, open_size: 3, min_area_px: 200 }
+    }
+}
+
+/// An object segmented by [`segment_placed`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Placed {
+    /// The object's pixels (255) in the region's inner part: the region less its border band.
+    pub mask: GrayImage,
+    /// The mask's top-left pixel in the image.
+    pub origin: [u32; 2],
+    /// Its pixel count.
+    pub area_px: usize,
+    /// The threshold used, grey levels.
+    pub threshold: f64,
+}
+
+/// The object that appeared between `reference` (the empty scene) and `after` (the hand gone)
+/// inside `region` (§2.2): the difference of the two smoothed frames is thresholded by a dynamic
+/// threshold — a multiple of the difference's noise in the region's border band, where nothing
+/// has changed, so that small changes melt into the static background — closed, opened, and
+/// the largest 8-connected component kept. `None` when nothing large enough appeared.
+pub fn segment_placed(reference: &GrayImage, after: &GrayImage, region: Region, params: &SegmentParams) -> Result<Option<Placed>, VisionError> {
+    if reference.dimensions() != after.dimensions() {
+        return Err(VisionError::SizeMismatch { first: reference.dimensions(), second: after.dimensions() });
+    }
+    let b = params.band_px;
+    let fits = region.width > 2 * b + 2 && region.height > 2 * b + 2 && region.x as u64 + region.width as u64 <= reference.width() as u64 && region.y as u64 + region.height as u64 <= reference.height() as u64;
+    if !fits {
+        return Err(VisionError::BadParameter { name: "region", value: format!("{region:?}"), expected: "a region inside the image, wider and taller than twice its border band" });
+    }
+    let crop = |img: &GrayImage| preprocess::box_mean(&image::imageops::crop_imm(img, region.x, region.y, region.width, region.height).to_image(), params.smooth_radius.max(1));
+    let (a, c) = (crop(reference), crop(after));
+    let (w, h) = (region.width as usize, region.height as usize);
+    let diff: Vec<f64> = a.as_raw().iter().zip(c.as_raw()).map(|(&p, &q)| f64::from(p) - f64::from(q)).collect();
+    // The band's noise: the RMS difference there.
+    let in_band = |x: usize, y: usize| x < b as usize || y < b as usize || x >= w - b as usize || y >= h - b as usize;
+    let (mut sum, mut n) = (0.0, 0usize);
+    for y in 0..h {
+        for x in (0..w).filter(|&x| in_band(x, y)) {
+            sum += diff[y * w + x].powi(2);
+            n += 1;
+        }
+    }
+    let threshold = (params.noise_factor * (sum / n.max(1) as f64).sqrt()).max(f64::from(params.min_offset));
+    let (iw, ih) = (w - 2 * b as usize, h - 2 * b as usize);
+    let changed: Vec<u8> = (0..ih).flat_map(|y| (0..iw).map(move |x| (x + b as usize, y + b as usize))).map(|(x, y)| if diff[y * w + x].abs() > threshold { FOREGROUND } else { 0 }).collect();
+    let changed = GrayImage::from_raw(iw as u32, ih as u32, changed).expect("buffer size matches");
+    let closed = preprocess::close(&changed, StructuringElement::Rect { width: params.close_size, height: params.close_size })?;
+    let opened = preprocess::open(&closed, StructuringElement::Rect { width: params.open_size, height: params.open_size })?;
+    let labels = imageproc::region_labelling::connected_components(&opened, imageproc::region_labelling::Connectivity::Eight, image::Luma([0u8]));
+    let mut counts: std::collections::HashMap<u32, usize> = std::collections::HashMap::new();
+    for p in labels.pixels().filter(|p| p[0] != 0) {
+        *counts.entry(p[0]).or_default() += 1;
+    }
+    let Some((&label, &area_px)) = counts.iter().max_by_key(|&(l, c)| (*c, std::cmp::Reverse(*l))) else { return Ok(None) };
+    if area_px < params.min_area_px {
+        return Ok(None);
+    }
+    let mask = GrayImage::from_fn(iw as u32, ih as u32, |x, y| image::Luma([if labels.get_pixel(x, y)[0] == label { FOREGROUND } else { 0 }]));
+    Ok(Some(Placed { mask, origin: [region.x + b, region.y + b], area_px, threshold }))
+}
+
+/// What [`Attention::observe`] saw in a frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum Watch {
+    /// Nothing moves in the region.
+    Quiet,
+    /// Something (the hand) is in the region or moving in it.
+    Alarm,
+    /// The hand has left and the scene is still: the inner region may be segmented.
+    Settled,
+}
+
+/// The region of attention watched frame by frame (§2.2): any change between two consecutive
+/// frames raises the alarm; once the region's border band is back to the empty scene and two
+/// consecutive frames agree, the scene has settled.
+#[derive(Debug, Clone)]
+pub struct Attention {
+    /// The region.
+    pub region: Region,
+    /// The empty scene.
+    pub reference: GrayImage,
+    previous: GrayImage,
+    alarmed: bool,
+    params: ChangeParams,
+    band_px: u32,
+}
+
+impl Attention {
+    /// Start watching `region` of the empty scene `reference`; `band_px` is the border band
+    /// that must be clear again for the hand to have left.
+    pub fn new(reference: GrayImage, region: Region, band_px: u32, params: ChangeParams) -> Attention {
+        Attention { region, previous: reference.clone(), reference, alarmed: false, params, band_px }
+    }
+
+    /// Look at the next frame.
+    pub fn observe(&mut self, frame: &GrayImage) -> Result<Watch, VisionError> {
+        let moving = detect_change(&self.previous, frame, self.region, &self.params)?.changed;
+        self.previous = frame.clone();
+        if moving {
+            self.alarmed = true;
+            return Ok(Watch::Alarm);
+        }
+        if !self.alarmed {
+            return Ok(Watch::Quiet);
+        }
+        // The band: the region's four edges, each `band_px` deep.
+        let r = self.region;
+        let b = self.band_px.min(r.width / 2).min(r.height / 2).max(1);
+        let edges = [Region { height: b, ..r }, Region { y: r.y + r.height - b, height: b, ..r }, Region { width: b, ..r }, Region { x: r.x + r.width - b, width: b, ..r }];
+        for edge in edges {
+            if detect_change(&self.reference, frame, edge, &ChangeParams { min_changed_pixels: self.params.min_changed_pixels.min(edge.width as usize * edge.height as usize / 4).max(1), ..self.params })?.changed {
+                return Ok(Watch::Alarm);
+            }
+        }
+        self.alarmed = false;
+        Ok(Watch::Settled)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

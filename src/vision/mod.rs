@@ -30,6 +30,7 @@
 
 pub mod change;
 pub mod checkerboard;
+pub mod contour_match;
 pub mod contours;
 pub mod edges;
 pub mod fit;
@@ -41,6 +42,7 @@ pub mod register;
 pub mod skeleton;
 pub mod stereo;
 pub mod synth;
+pub mod triangulate;
 
 use std::path::{Path, PathBuf};
 

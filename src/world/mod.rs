@@ -20,7 +20,9 @@ mod conveyor;
 mod gantry;
 mod part;
 mod port;
+pub mod stereo_head;
 mod suction;
+pub mod table;
 mod truth;
 mod ur5;
 
