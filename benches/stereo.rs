@@ -4,6 +4,12 @@
 //! depth, point cloud, registration to the 640 × 480 colour imager). Before criterion's wall-clock
 //! figures (which a loaded machine inflates), each prints the thread's CPU time per frame over a
 //! fixed number of frames, from /proc/thread-self/schedstat where the kernel provides it.
+//!
+//! Seed 002 (issue 14): milliseconds per grasp, one thread, from the two 1600 × 1200 images of
+//! the calibrated stereo head (and the empty scene's two) to the two 3D grasp points —
+//! segmentation, silhouettes, profile matching, classification, skeleton grasp, epipolar
+//! correspondence, both triangulations (`control::stereo_grasp::grasp_from_views`) — for a lying
+//! cylinder, a standing one and a sphere 50–90 cm away.
 
 use std::time::Duration;
 
@@ -75,6 +81,35 @@ fn bench(c: &mut Criterion) {
         std::hint::black_box(measure());
     });
     c.bench_function("stereo/depth_cloud_registered_848x480", |b| b.iter(&mut measure));
+    grasp_points(c);
+}
+
+/// Seed 002's two images to two 3D grasp points.
+fn grasp_points(c: &mut Criterion) {
+    use celltwin::control::stereo_grasp::{grasp_from_views, StereoGraspParams};
+    use celltwin::trial::stereo::{attention_region, calibrate_head, cell_head_spec, nominal_up, place_object, settled_views, HEAD_VIEWS};
+    use celltwin::world::stereo_head::StereoHead;
+    use celltwin::world::table::Family;
+    let renderer = Renderer::new(Antialiasing::sampled(4, 1)).expect("a graphics adapter");
+    let spec = cell_head_spec();
+    let mut head = StereoHead::built(&spec, &mut ChaCha8Rng::seed_from_u64(2));
+    let (run, _) = calibrate_head(&renderer, &head, HEAD_VIEWS, &mut ChaCha8Rng::seed_from_u64(21)).expect("calibration");
+    let params = StereoGraspParams::default();
+    let mut rng = ChaCha8Rng::seed_from_u64(14);
+    for family in [Family::LyingCylinder, Family::StandingCylinder, Family::Sphere] {
+        let (spot, object) = place_object(family, &spec, &mut rng);
+        let [pan, tilt] = spec.aim_at(&nalgebra::Point3::from(spot));
+        head.point(pan, tilt);
+        let (reference, after) = settled_views(&renderer, &head, &object, &mut rng).expect("render");
+        let regions = head.intrinsics.map(|k| attention_region(&k));
+        let up = nominal_up(&head);
+        let mut grasp = || grasp_from_views([&reference[0], &reference[1]], [&after[0], &after[1]], regions, &run.calibration, &up, &params).expect("a grasp");
+        let name = format!("stereo/grasp_points_1600x1200_{}", family.name());
+        print_cpu_per_call(&name, 10, || {
+            std::hint::black_box(grasp());
+        });
+        c.bench_function(&name, |b| b.iter(&mut grasp));
+    }
 }
 
 criterion_group! {

@@ -4,7 +4,10 @@
 //! centroidal profiles (§3.1, with the similarity check), the object classed from a rough
 //! triangulation (§2.1: lying, standing, spherical), the 2D grasp found on the left silhouette
 //! from its skeleton (§2.3), its points carried to the right view by the profiles'
-//! correspondence, and both triangulated by the paper's planar model (eqs. 1–7) and by the
+//! correspondence and moved from there onto the nearest crossing of the right silhouette with
+//! the point's epipolar line (the paper keeps the profiles' correspondence, whose errors it finds
+//! "at the limit of what can be tolerated"; the calibrated head makes the line available), and
+//! both triangulated by the paper's planar model (eqs. 1–7) and by the
 //! calibrated cameras ([`crate::vision::triangulate`]).
 //!
 //! Pipeline: it reads the images, its own stereo calibration, the head's encoder angles and the
@@ -19,7 +22,7 @@ use crate::grasp::two_finger::{find_grasp, Grasp2d, GraspSearch, ObjectClass};
 use crate::vision::change::{segment_placed, Placed, Region, SegmentParams};
 use crate::vision::contour_match::{centroidal_profile, match_profiles, Profile};
 use crate::vision::contours::{border_levels, find_contours, polygon_area, refine_border};
-use crate::vision::skeleton::{skeleton_segments, thin};
+use crate::vision::skeleton::{skeleton_segments, thin, Segment};
 use crate::vision::triangulate::{triangulate_general, PlanarHead};
 use crate::vision::{PointPx, VisionError};
 
@@ -42,6 +45,9 @@ pub struct StereoGraspParams {
     pub spherical_ratio: f64,
     /// An object whose triangulated height exceeds this fraction of its width stands.
     pub standing_ratio: f64,
+    /// How far from the profiles' correspondence the right grasp point may move to meet its
+    /// epipolar line, px.
+    pub epipolar_reach_px: f64,
 }
 
 impl Default for StereoGraspParams {
@@ -50,11 +56,12 @@ impl Default for StereoGraspParams {
             segment: SegmentParams::default(),
             max_profile_samples: 720,
             match_band: 24,
-            max_profile_distance: 0.06,
+            max_profile_distance: 0.2,
             opening_m: [0.004, 0.085],
             stability_threshold: 0.85,
             spherical_ratio: 1.12,
             standing_ratio: 0.9,
+            epipolar_reach_px: 25.0,
         }
     }
 }
@@ -169,7 +176,7 @@ pub fn grasp_from_views(reference: [&GrayImage; 2], after: [&GrayImage; 2], regi
     let right_raw = silhouette(reference[1], after[1], regions[1], params, "right")?;
     // The same sample count for both profiles.
     let n = left.profile.radii.len();
-    let right = if right_raw.profile.radii.len() == n { right_raw.profile } else { centroidal_profile(&right_raw.contour, n).ok_or(StereoGraspError::NoContour { side: "right" })? };
+    let right = if right_raw.profile.radii.len() == n { right_raw.profile.clone() } else { centroidal_profile(&right_raw.contour, n).ok_or(StereoGraspError::NoContour { side: "right" })? };
     let m = match_profiles(&left.profile, &right, params.match_band).ok_or(StereoGraspError::NoMatch { distance: f64::INFINITY })?;
     if m.distance > params.max_profile_distance {
         return Err(StereoGraspError::NoMatch { distance: m.distance });
@@ -183,14 +190,26 @@ pub fn grasp_from_views(reference: [&GrayImage; 2], after: [&GrayImage; 2], regi
     let search = GraspSearch { opening_px: params.opening_m.map(|o| o * px_per_m), threshold: params.stability_threshold, step_px: 2.0, parallel_reach_px: 4.0 };
     let skeleton = skeleton_segments(&thin(&left.placed.mask), 1.5);
     let origin = left.placed.origin.map(f64::from);
-    let segments: Vec<_> = skeleton.into_iter().map(|s| crate::vision::skeleton::Segment { start: [s.start[0] + origin[0], s.start[1] + origin[1]], end: [s.end[0] + origin[0], s.end[1] + origin[1]] }).collect();
+    let mut segments: Vec<_> = skeleton.into_iter().map(|s| Segment { start: [s.start[0] + origin[0], s.start[1] + origin[1]], end: [s.end[0] + origin[0], s.end[1] + origin[1]] }).collect();
+    if class == ObjectClass::Spherical {
+        // A disc's skeleton is a point: cut it across through its centroid (a frontal grasp).
+        let [cx, cy] = left.profile.centroid;
+        let r = (left.placed.area_px as f64 / std::f64::consts::PI).sqrt();
+        segments.insert(0, Segment { start: [cx, cy - 0.5 * r], end: [cx, cy + 0.5 * r] });
+    }
     let grasp = find_grasp(&left.placed.mask, origin, &segments, left.profile.centroid, class, &search).ok_or(StereoGraspError::NoGrasp)?;
-    // Each grasp point's nearest profile sample, and its partner's place on the right.
+    // Each grasp point's nearest profile sample, its partner's place on the right, then the
+    // crossing of the right silhouette's border with the point's epipolar line nearest to it.
     let partner_of = |p: &PointPx| {
         let i = (0..n).min_by(|&i, &j| dist2(&left.profile.points[i], p).total_cmp(&dist2(&left.profile.points[j], p))).unwrap_or(0);
-        right.points[m.partner[i]]
+        let (q, r) = (left.profile.points[i], right.points[m.partner[i]]);
+        [r[0] + p[0] - q[0], r[1] + p[1] - q[1]]
     };
-    let right_px = grasp.points.map(|p| partner_of(&p));
+    let right_borders = borders(&right_raw);
+    let right_px = [0, 1].map(|k| {
+        let predicted = partner_of(&grasp.points[k]);
+        epipolar_crossing(calibration, &grasp.points[k], rough.z, &right_borders, &predicted, params.epipolar_reach_px).unwrap_or(predicted)
+    });
     let planar_head = PlanarHead::from_calibration(calibration);
     let mut general = [Point3::origin(); 2];
     let mut planar = [Point3::origin(); 2];
@@ -200,6 +219,45 @@ pub fn grasp_from_views(reference: [&GrayImage; 2], after: [&GrayImage; 2], regi
         planar[k] = planar_head.triangulate(&l, &r).ok_or(StereoGraspError::Triangulation)?;
     }
     Ok(StereoGrasp { class, rough_distance_m: rough.coords.norm(), left: grasp, right_px, profile_distance: m.distance, general_m: general, planar_m: planar })
+}
+
+/// Every border of a silhouette's mask (outer and holes), image px: the outer one refined.
+fn borders(s: &Silhouette) -> Vec<Vec<PointPx>> {
+    let [ox, oy] = s.placed.origin.map(f64::from);
+    let mut out = vec![s.contour.clone()];
+    out.extend(find_contours(&s.placed.mask).into_iter().filter(|c| c.is_hole).map(|c| c.points_px().into_iter().map(|[x, y]| [x + ox, y + oy]).collect()));
+    out
+}
+
+/// Where the epipolar line of the left pixel `left` (its point between 0.8 and 1.25 × `depth_m`,
+/// projected into the right camera) crosses a border of `borders`, the crossing nearest to
+/// `predicted` within `reach_px`.
+fn epipolar_crossing(calibration: &StereoCalibration, left: &PointPx, depth_m: f64, borders: &[Vec<PointPx>], predicted: &PointPx, reach_px: f64) -> Option<PointPx> {
+    let cam = &calibration.left.camera;
+    let k = &cam.intrinsics;
+    let [x, y] = cam.lens.undistort((left[0] - k.cx_px) / k.fx_px, (left[1] - k.cy_px) / k.fy_px)?;
+    let ends: Vec<Point2<f64>> = [0.8, 1.25].iter().filter_map(|f| calibration.right.camera.project(&(calibration.left_in_right * Point3::new(x * depth_m * f, y * depth_m * f, depth_m * f)))).collect();
+    let [a, b] = ends.as_slice() else { return None };
+    let d = b - a;
+    let normal = Vector3::new(-d.y, d.x, 0.0).normalize();
+    let side = |p: &PointPx| (p[0] - a.x) * normal.x + (p[1] - a.y) * normal.y;
+    let mut best: Option<(f64, PointPx)> = None;
+    for border in borders {
+        for i in 0..border.len() {
+            let (p, q) = (border[i], border[(i + 1) % border.len()]);
+            let (sp, sq) = (side(&p), side(&q));
+            if (sp <= 0.0) == (sq <= 0.0) {
+                continue;
+            }
+            let t = sp / (sp - sq);
+            let c = [p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])];
+            let off = dist2(&c, predicted).sqrt();
+            if off <= reach_px && best.is_none_or(|(o, _)| off < o) {
+                best = Some((off, c));
+            }
+        }
+    }
+    best.map(|(_, c)| c)
 }
 
 fn dist2(a: &PointPx, b: &PointPx) -> f64 {

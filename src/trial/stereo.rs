@@ -107,9 +107,6 @@ pub fn cell_head_spec() -> StereoHeadSpec {
 /// The table in front of the head (its top at z = 0).
 pub const TABLE: Table = Table { centre_m: [0.6, 0.0], size_m: [1.2, 1.2], top_z_m: 0.0, albedo: 0.8 };
 
-/// Where the head fixates: the table's middle, in front of it.
-pub const FIXATION_M: [f64; 3] = [0.55, 0.0, 0.0];
-
 /// The ring of attention the pipeline watches in each image (a fixed fraction of the image).
 pub fn attention_region(k: &Intrinsics) -> Region {
     let (w, h) = (k.width, k.height);
@@ -199,15 +196,18 @@ pub const HAND_IN: [[f64; 2]; 3] = [[0.45, 0.25], [0.2, 0.08], [0.0, 0.0]];
 /// See [`HAND_IN`].
 pub const HAND_OUT: [[f64; 2]; 3] = [[0.0, 0.05], [0.2, 0.15], [0.5, 0.35]];
 
-/// An object put on the table at a seeded place 50–90 cm from the head's cameras.
-pub fn place_object(family: Family, spec: &StereoHeadSpec, rng: &mut ChaCha8Rng) -> TableObject {
+/// The spot of the table the head is told to watch (the task's, drawn from the seed: 50–90 cm
+/// from the cameras, within ±7° of straight ahead), and an object put down within 4 cm of it.
+/// The head fixates the spot; the pipeline knows only the encoder angles.
+pub fn place_object(family: Family, spec: &StereoHeadSpec, rng: &mut ChaCha8Rng) -> ([f64; 3], TableObject) {
     let head = Vector3::from(spec.position_mm.map(|v| v * 1e-3));
     let distance = rng.random_range(0.5..=0.9);
     let bearing = rng.random_range(-0.12..=0.12);
     // The object's middle is about half its height over the table; a first guess of 3 cm.
     let horizontal = (distance * distance - (head.z - 0.03).powi(2)).max(0.05).sqrt();
-    let at = [head.x + horizontal * f64::cos(bearing), head.y + horizontal * f64::sin(bearing)];
-    random_object(family, &TABLE, at, rng)
+    let spot = [head.x + horizontal * f64::cos(bearing), head.y + horizontal * f64::sin(bearing), TABLE.top_z_m];
+    let at = [spot[0] + rng.random_range(-0.04..=0.04), spot[1] + rng.random_range(-0.04..=0.04)];
+    (spot, random_object(family, &TABLE, at, rng))
 }
 
 /// What one placement and grasp computation gave, against the truth.
@@ -272,10 +272,7 @@ pub fn grasp_point_trial(renderer: &Renderer, head: &StereoHead, calibration: &S
     let regions = head.intrinsics.map(|k| attention_region(&k));
     let reference = render_pair(renderer, head, &meshes.scene(object, None, None), rng)?;
     let mut watch = [0, 1].map(|s| Attention::new(reference[s].clone(), regions[s], params.segment.band_px, ChangeParams::default()));
-    // The pipeline's vertical: the cell's z in the left camera frame, from the encoders and the
-    // nominal mounting.
-    let nominal = head.spec.head_in_cell(head.pan_rad, head.tilt_rad) * head.spec.camera_in_head()[0];
-    let up = nominal.rotation.inverse() * Vector3::z();
+    let up = nominal_up(head);
     let path: Vec<(Option<[f64; 2]>, bool)> = HAND_IN.iter().map(|p| (Some(*p), true)).chain(HAND_OUT.iter().map(|p| (Some(*p), false))).chain([(None, false), (None, false)]).collect();
     let mut settled_at = None;
     let mut result = Err(StereoGraspError::NoContour { side: "left" });
@@ -306,4 +303,20 @@ pub fn grasp_point_trial(renderer: &Renderer, head: &StereoHead, calibration: &S
     };
     let distance_m = (left_pose.inverse() * (object.pose * Point3::new(0.0, 0.0, object.shape.height() / 2.0))).coords.norm();
     Ok(GraspPointTrial { family: object.family, distance_m, result, settled_at, general_error_mm, planar_error_mm, surface_error_mm, compute_s })
+}
+
+/// The two views of the empty table and of the table with `object` at rest (no hand): what the
+/// pipeline segments once the scene has settled (for benches of the pipeline alone).
+pub fn settled_views(renderer: &Renderer, head: &StereoHead, object: &TableObject, rng: &mut ChaCha8Rng) -> Result<([GrayImage; 2], [GrayImage; 2]), TrialError> {
+    let meshes = TableMeshes::upload(renderer, object)?;
+    let reference = render_pair(renderer, head, &meshes.scene(object, None, None), rng)?;
+    let after = render_pair(renderer, head, &meshes.scene(object, Some(&object.pose), None), rng)?;
+    Ok((reference, after))
+}
+
+/// The pipeline's vertical: the cell's z in the left camera frame, from the encoder angles and
+/// the nominal mounting (what a real cell knows).
+pub fn nominal_up(head: &StereoHead) -> Vector3<f64> {
+    let nominal = head.spec.head_in_cell(head.pan_rad, head.tilt_rad) * head.spec.camera_in_head()[0];
+    nominal.rotation.inverse() * Vector3::z()
 }

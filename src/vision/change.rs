@@ -115,7 +115,8 @@ impl Default for SegmentParams {
 /// An object segmented by [`segment_placed`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct Placed {
-    /// The object's pixels (255) in the region's inner part: the region less its border band.
+    /// The object's pixels (255) within their bounding box (2 px margin) inside the region's
+    /// inner part (the region less its border band).
     pub mask: GrayImage,
     /// The mask's top-left pixel in the image.
     pub origin: [u32; 2],
@@ -167,8 +168,15 @@ pub fn segment_placed(reference: &GrayImage, after: &GrayImage, region: Region, 
     if area_px < params.min_area_px {
         return Ok(None);
     }
-    let mask = GrayImage::from_fn(iw as u32, ih as u32, |x, y| image::Luma([if labels.get_pixel(x, y)[0] == label { FOREGROUND } else { 0 }]));
-    Ok(Some(Placed { mask, origin: [region.x + b, region.y + b], area_px, threshold }))
+    // The component's bounding box with a 2 px margin.
+    let (mut x0, mut y0, mut x1, mut y1) = (u32::MAX, u32::MAX, 0, 0);
+    for (x, y, _) in labels.enumerate_pixels().filter(|(_, _, p)| p[0] == label) {
+        (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x), y1.max(y));
+    }
+    let (x0, y0) = (x0.saturating_sub(2), y0.saturating_sub(2));
+    let (x1, y1) = ((x1 + 2).min(iw as u32 - 1), (y1 + 2).min(ih as u32 - 1));
+    let mask = GrayImage::from_fn(x1 - x0 + 1, y1 - y0 + 1, |x, y| image::Luma([if labels.get_pixel(x + x0, y + y0)[0] == label { FOREGROUND } else { 0 }]));
+    Ok(Some(Placed { mask, origin: [region.x + b + x0, region.y + b + y0], area_px, threshold }))
 }
 
 /// What [`Attention::observe`] saw in a frame.

@@ -20,6 +20,8 @@ pub struct Profile {
     pub points: Vec<PointPx>,
     /// Each point's distance from the centroid over the mean distance.
     pub radii: Vec<f64>,
+    /// Each point's direction from the centroid, rad (image axes).
+    pub angles: Vec<f64>,
     /// The contour's area centroid, px.
     pub centroid: PointPx,
 }
@@ -29,7 +31,8 @@ pub struct Profile {
 pub struct ProfileMatch {
     /// For each sample `i` of the first profile, its partner in the second.
     pub partner: Vec<usize>,
-    /// Mean |Δ normalised radius| along the alignment: 0 for identical shapes.
+    /// Mean local cost along the alignment (|Δ normalised radius| + weighted |Δ direction|): 0 for
+    /// identical shapes.
     pub distance: f64,
 }
 
@@ -66,26 +69,38 @@ pub fn centroidal_profile(contour: &[PointPx], samples: usize) -> Option<Profile
     if !(mean > 0.0) {
         return None;
     }
-    Some(Profile { radii: raw.iter().map(|r| r / mean).collect(), points, centroid })
+    let angles = points.iter().map(|p| (p[1] - centroid[1]).atan2(p[0] - centroid[0])).collect();
+    Some(Profile { radii: raw.iter().map(|r| r / mean).collect(), angles, points, centroid })
 }
 
+/// Weight of a sample's direction from the centroid in the local cost, per radian: two views of
+/// a stereo head see the object at nearly the same roll, which tells the two ends of a
+/// symmetric silhouette apart (its radii alone repeat every half turn).
+const ANGLE_WEIGHT: f64 = 0.25;
+
 /// Align profile `b` to profile `a` (same sample count) by dynamic programming within `band`
-/// samples of the best cyclic shift; `None` when the counts differ or are zero.
+/// samples of the best cyclic shift; `None` when the counts differ or are zero. The local cost
+/// is the radii's difference plus [`ANGLE_WEIGHT`] × the directions' difference.
 pub fn match_profiles(a: &Profile, b: &Profile, band: usize) -> Option<ProfileMatch> {
     let n = a.radii.len();
     if n == 0 || b.radii.len() != n {
         return None;
     }
+    let turn = |x: f64, y: f64| {
+        let d = (x - y).rem_euclid(std::f64::consts::TAU);
+        d.min(std::f64::consts::TAU - d)
+    };
+    let cost = |i: usize, j: usize| (a.radii[i] - b.radii[j]).abs() + ANGLE_WEIGHT * turn(a.angles[i], b.angles[j]);
     let shift = (0..n)
-        .map(|s| (s, (0..n).map(|i| (a.radii[i] - b.radii[(i + s) % n]).abs()).sum::<f64>()))
+        .map(|s| (s, (0..n).map(|i| cost(i, (i + s) % n)).sum::<f64>()))
         .min_by(|x, y| x.1.total_cmp(&y.1))
         .map_or(0, |(s, _)| s);
     let w = band.max(1).min(n);
     // cost[i][k]: best cost aligning a[..=i] with b'[..=j], j = i + k − w (b' = b shifted).
     let width = 2 * w + 1;
+    let local = |i: usize, j: usize| cost(i, (j + shift) % n);
     let mut cost = vec![f64::INFINITY; n * width];
     let mut steps = vec![0u32; n * width];
-    let local = |i: usize, j: usize| (a.radii[i] - b.radii[(j + shift) % n]).abs();
     for i in 0..n {
         for k in 0..width {
             let j = i as i64 + k as i64 - w as i64;
