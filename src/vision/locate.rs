@@ -335,6 +335,68 @@ impl DistanceMap {
     }
 }
 
+/// A pyramid level's distances for the exhaustive search of the top level: in a frame as wide
+/// as the template's points reach on each side, each pixel in view holds 2^10 + its capped
+/// distance and each pixel of the frame 0, so that one sum of these words over the template's
+/// points gives, at once, the number of points in view (the high 6 bits) and the sum of their
+/// distances (the low 10 bits). The sums for every position of the level are sums of whole
+/// shifted slices of the padded level, one per point, without a bounds test.
+struct PaddedLevel {
+    width: usize,
+    height: usize,
+    /// Row stride of `words`, and of the sums of [`PaddedLevel::costs`].
+    stride: usize,
+    /// Index of the level's pixel (0, 0) in `words`.
+    origin: usize,
+    cap: u16,
+    words: Vec<u16>,
+}
+
+/// Where the count of points in view starts in a [`PaddedLevel`] word, bits.
+const COUNT_SHIFT: u32 = 10;
+
+impl PaddedLevel {
+    /// The level `map` with its distances capped at `cap`, padded for the point offsets
+    /// `offsets` (of every angle the search tries).
+    fn new<'a>(map: &DistanceMap, cap: u16, offsets: impl Iterator<Item = &'a [i32; 2]>) -> Self {
+        let (mut lo, mut hi) = ([0i32; 2], [0i32; 2]);
+        for q in offsets {
+            for k in 0..2 {
+                lo[k] = lo[k].min(q[k]);
+                hi[k] = hi[k].max(q[k]);
+            }
+        }
+        let (left, top) = ((-lo[0]) as usize, (-lo[1]) as usize);
+        let stride = left + map.width + hi[0] as usize;
+        let rows = top + map.height + hi[1] as usize;
+        let mut words = vec![0u16; stride * rows];
+        for y in 0..map.height {
+            let from = &map.thirds[(y + 1) * map.stride + 1..][..map.width];
+            let at = (y + top) * stride + left;
+            for (w, &d) in words[at..at + map.width].iter_mut().zip(from) {
+                *w = (1 << COUNT_SHIFT) | d.min(cap);
+            }
+        }
+        Self { width: map.width, height: map.height, stride, origin: top * stride + left, cap, words }
+    }
+
+    /// For the template `offsets` (within those the level was padded for) placed at every pixel
+    /// of the level: the packed sums, at index y × stride + x for the pixel (x, y) (the indices
+    /// between the rows are padding).
+    fn costs(&self, offsets: &[[i32; 2]], sums: &mut Vec<u16>) {
+        assert!(offsets.len() < 1 << (16 - COUNT_SHIFT) && offsets.len() * (self.cap as usize) < 1 << COUNT_SHIFT, "the packed sums fit in 16 bits");
+        let len = (self.height - 1) * self.stride + self.width;
+        sums.clear();
+        sums.resize(len, 0);
+        for q in offsets {
+            let at = (self.origin as isize + q[1] as isize * self.stride as isize + q[0] as isize) as usize;
+            for (s, &w) in sums.iter_mut().zip(&self.words[at..at + len]) {
+                *s += w;
+            }
+        }
+    }
+}
+
 /// A candidate pose: mark position (level px), angle, mean truncated distance.
 #[derive(Debug, Clone, Copy)]
 struct Candidate {
@@ -344,24 +406,39 @@ struct Candidate {
     cost: f64,
 }
 
-/// Mean of the distances (thirds of a px, each capped at `cap`) of the template points, given as
-/// rounded offsets, placed at pixel (x, y), over the points in view; `None` when fewer than
-/// `min_in_view` points are in view or the mean exceeds `bound_mean` (checked early against the
-/// running sum, so hopeless poses stop after a few points).
-fn chamfer_cost(map: &DistanceMap, offsets: &[[i32; 2]], x: i32, y: i32, min_in_view: usize, cap: u16, bound_mean: f64) -> Option<f64> {
-    let (mut sum, mut n) = (0u32, 0usize);
-    let limit = (bound_mean * offsets.len() as f64) as u32;
+/// Side of the fine search's square of positions, px.
+const FINE_SIDE: usize = 2 * FINE_REACH_PX as usize + 1;
+
+/// The chamfer sums of the template points, given as rounded offsets, placed at every pixel of
+/// the square of side [`FINE_SIDE`] centred on (x, y): per position (row-major, from the
+/// top-left) the sum of the distances (thirds of a px, each capped at `cap`) of the points in
+/// view, and their number. Point by point over its square of distances, which lie in a few
+/// neighbouring rows of the map.
+fn patch_costs(map: &DistanceMap, offsets: &[[i32; 2]], x: i32, y: i32, cap: u16) -> ([u32; FINE_SIDE * FINE_SIDE], [u32; FINE_SIDE * FINE_SIDE]) {
+    let (mut sums, mut counts) = ([0u32; FINE_SIDE * FINE_SIDE], [0u32; FINE_SIDE * FINE_SIDE]);
+    let r = FINE_REACH_PX;
     for q in offsets {
-        if let Some(d) = map.at_pixel(x + q[0], y + q[1]) {
-            sum += d.min(cap) as u32;
-            n += 1;
-            if sum > limit {
-                return None;
+        let (cx, cy) = (x + q[0], y + q[1]);
+        let inside = cx - r >= 0 && cy - r >= 0 && cx + r < map.width as i32 && cy + r < map.height as i32;
+        for (row, (s, n)) in sums.chunks_exact_mut(FINE_SIDE).zip(counts.chunks_exact_mut(FINE_SIDE)).enumerate() {
+            let py = cy - r + row as i32;
+            if inside {
+                let at = (py as usize + 1) * map.stride + (cx - r) as usize + 1;
+                for ((s, n), &d) in s.iter_mut().zip(n.iter_mut()).zip(&map.thirds[at..at + FINE_SIDE]) {
+                    *s += d.min(cap) as u32;
+                    *n += 1;
+                }
+            } else {
+                for (col, (s, n)) in s.iter_mut().zip(n.iter_mut()).enumerate() {
+                    if let Some(d) = map.at_pixel(cx - r + col as i32, py) {
+                        *s += d.min(cap) as u32;
+                        *n += 1;
+                    }
+                }
             }
         }
     }
-    let mean = sum as f64 / n.max(1) as f64;
-    (n >= min_in_view && mean <= bound_mean).then_some(mean)
+    (sums, counts)
 }
 
 /// The template points turned by `theta`, scaled, and rounded to whole pixels.
@@ -506,13 +583,23 @@ fn search(maps: &[DistanceMap], points: &[PointPx], params: &LocateParams) -> Ve
     // Distances in thirds of a level pixel: each point counts at most 4 px, and a pose whose
     // mean reaches 2 px cannot be the frame.
     let (cap, bound) = (12u16, 6.0);
-    for k in 0..n_angles {
-        let theta = -range + k as f64 * (2.0 * range / (n_angles - 1).max(1) as f64);
-        let offsets = rotated_offsets(&top_points, theta, 1.0 / factor);
-        for y in 0..maps[top].height as i32 {
-            for x in 0..maps[top].width as i32 {
-                if let Some(cost) = chamfer_cost(&maps[top], &offsets, x, y, min_top, cap, bound) {
-                    candidates.push(Candidate { u: x as f64, v: y as f64, theta, cost });
+    let angles: Vec<(f64, Vec<[i32; 2]>)> = (0..n_angles)
+        .map(|k| {
+            let theta = -range + k as f64 * (2.0 * range / (n_angles - 1).max(1) as f64);
+            (theta, rotated_offsets(&top_points, theta, 1.0 / factor))
+        })
+        .collect();
+    let padded = PaddedLevel::new(&maps[top], cap, angles.iter().flat_map(|(_, o)| o));
+    let mut sums = Vec::new();
+    for (theta, offsets) in &angles {
+        padded.costs(offsets, &mut sums);
+        for y in 0..maps[top].height {
+            for (x, &packed) in sums[y * padded.stride..][..maps[top].width].iter().enumerate() {
+                let (n, sum) = ((packed >> COUNT_SHIFT) as usize, packed & ((1 << COUNT_SHIFT) - 1));
+                // The mean distance of the points in view, thirds of a level pixel.
+                let mean = sum as f64 / n.max(1) as f64;
+                if n >= min_top && mean <= bound {
+                    candidates.push(Candidate { u: x as f64, v: y as f64, theta: *theta, cost: mean });
                 }
             }
         }
@@ -548,14 +635,12 @@ fn search(maps: &[DistanceMap], points: &[PointPx], params: &LocateParams) -> Ve
             for da in -2..=2 {
                 let theta = t0 + da as f64 * step;
                 let offsets = rotated_offsets(&fine_points, theta, 1.0 / f);
-                for dy in -FINE_REACH_PX..=FINE_REACH_PX {
-                    for dx in -FINE_REACH_PX..=FINE_REACH_PX {
-                        let (u, v) = (u0 + dx as f64, v0 + dy as f64);
-                        if let Some(cost) = chamfer_cost(&maps[level], &offsets, u as i32, v as i32, min_in_view, cap, bound)
-                            && cost < c.cost
-                        {
-                            c = Candidate { u, v, theta, cost };
-                        }
+                let (sums, counts) = patch_costs(&maps[level], &offsets, u0 as i32, v0 as i32, cap);
+                for (i, (&sum, &n)) in sums.iter().zip(&counts).enumerate() {
+                    let (dx, dy) = ((i % FINE_SIDE) as i32 - FINE_REACH_PX, (i / FINE_SIDE) as i32 - FINE_REACH_PX);
+                    let cost = sum as f64 / (n as usize).max(1) as f64;
+                    if n as usize >= min_in_view && cost <= bound && cost < c.cost {
+                        c = Candidate { u: u0 + dx as f64, v: v0 + dy as f64, theta, cost };
                     }
                 }
             }
@@ -575,6 +660,39 @@ fn search(maps: &[DistanceMap], points: &[PointPx], params: &LocateParams) -> Ve
 mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
+
+    /// The sum of the capped distances of the points in view at pixel (x, y), and their number,
+    /// one lookup per point.
+    fn brute_force_sums(map: &DistanceMap, offsets: &[[i32; 2]], x: i32, y: i32, cap: u16) -> (u32, u32) {
+        offsets.iter().filter_map(|q| map.at_pixel(x + q[0], y + q[1])).fold((0, 0), |(s, n), d| (s + d.min(cap) as u32, n + 1))
+    }
+
+    #[test]
+    fn search_sums_match_one_lookup_per_point_also_where_points_leave_the_view() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        for _ in 0..20 {
+            let (w, h) = (rng.random_range(8..60usize), rng.random_range(8..50usize));
+            let edges: Vec<bool> = (0..w * h).map(|_| rng.random_bool(0.05)).collect();
+            let map = DistanceMap::new(&edges, w, h);
+            let offsets: Vec<[i32; 2]> = (0..rng.random_range(1..48)).map(|_| [rng.random_range(-70..30), rng.random_range(-20..70)]).collect();
+            let padded = PaddedLevel::new(&map, 12, offsets.iter());
+            let mut sums = Vec::new();
+            padded.costs(&offsets, &mut sums);
+            for y in 0..h {
+                for x in 0..w {
+                    let packed = sums[y * padded.stride + x];
+                    let (s, n) = brute_force_sums(&map, &offsets, x as i32, y as i32, 12);
+                    assert_eq!(((packed >> COUNT_SHIFT) as u32, (packed & ((1 << COUNT_SHIFT) - 1)) as u32), (n, s), "({x}, {y}) in {w}x{h}");
+                }
+            }
+            let (cx, cy) = (rng.random_range(-3..w as i32 + 3), rng.random_range(-3..h as i32 + 3));
+            let (patch_sums, patch_counts) = patch_costs(&map, &offsets, cx, cy, 12);
+            for i in 0..FINE_SIDE * FINE_SIDE {
+                let (dx, dy) = ((i % FINE_SIDE) as i32 - FINE_REACH_PX, (i / FINE_SIDE) as i32 - FINE_REACH_PX);
+                assert_eq!((patch_sums[i], patch_counts[i]), brute_force_sums(&map, &offsets, cx + dx, cy + dy, 12), "patch at ({cx}, {cy}) + ({dx}, {dy})");
+            }
+        }
+    }
 
     #[test]
     fn distance_map_matches_brute_force_chamfer_distances() {
