@@ -148,9 +148,9 @@ pub fn run_scenario(scenario: &Scenario, options: PipelineOptions, out: &Path, q
     let started = Instant::now();
     let mut progress = TrialProgress::new("run", u64::from(scenario.spec.trials), quiet);
     let renders = out.join("renders");
-    fs::create_dir_all(&renders).with_context(|| format!("cannot create {}", renders.display()))?;
     let twin = Twin::new(scenario, options)?;
     let setup_wall_s = started.elapsed().as_secs_f64();
+    fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     fs::write(out.join("setup.json"), serde_json::to_string_pretty(&twin.setup_report())?).with_context(|| format!("cannot write {}", out.join("setup.json").display()))?;
     if stability > 0 {
         let rows = twin.offline_stability(stability)?;
@@ -176,7 +176,7 @@ pub fn run_scenario(scenario: &Scenario, options: PipelineOptions, out: &Path, q
             {
                 successes_drawn += usize::from(success);
                 let name = format!("trial-{index:05}-{}.png", run.record.outcome.class.name());
-                overlay::annotate(capture, &run.record, &twin.setup, scenario, twin.model_of(index)).save(renders.join(&name)).with_context(|| format!("cannot write {name}"))?;
+                save_png(&overlay::annotate(capture, &run.record, &twin.setup, scenario, twin.model_of(index)), &renders.join(&name))?;
             }
             if !success {
                 progress.note(&format!("trial {index} ({}): {} — {}", run.record.model, run.record.outcome.class.name(), run.record.outcome.cause));
@@ -191,6 +191,14 @@ pub fn run_scenario(scenario: &Scenario, options: PipelineOptions, out: &Path, q
     let summary = summarise(&scenario.spec.name, &records, &walls, started.elapsed().as_secs_f64(), setup_wall_s, &scenario.spec.acceptance);
     fs::write(out.join("summary.json"), serde_json::to_string_pretty(&summary)?).with_context(|| format!("cannot write {}", out.join("summary.json").display()))?;
     Ok(summary)
+}
+
+/// Write a PNG, creating its folder first (output folders exist only where something is written).
+pub fn save_png(img: &image::RgbImage, path: &Path) -> anyhow::Result<()> {
+    if let Some(dir) = path.parent() {
+        fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    }
+    img.save(path).with_context(|| format!("cannot write {}", path.display()))
 }
 
 fn row(name: &str, unit: &str, s: Option<Stats>) {

@@ -28,10 +28,9 @@ pub fn run_ur5(scenario: &Scenario, strategy: Option<TrackingStrategy>, out: &Pa
     let started = Instant::now();
     let spec = &scenario.spec;
     let mut progress = TrialProgress::new("run", u64::from(spec.trials), quiet);
-    let renders = out.join("renders");
-    fs::create_dir_all(&renders).with_context(|| format!("cannot create {}", renders.display()))?;
     let twin = Ur5Twin::new(scenario, Ur5Options { strategy, ..Ur5Options::default() })?;
     let setup_wall_s = started.elapsed().as_secs_f64();
+    fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let jsonl_path = out.join("trials.jsonl");
     let mut jsonl = BufWriter::new(File::create(&jsonl_path).with_context(|| format!("cannot create {}", jsonl_path.display()))?);
     let (mut records, mut wall, mut simulated_s, mut successes) = (Vec::new(), BeltWall::default(), 0.0, 0);
@@ -42,8 +41,7 @@ pub fn run_ur5(scenario: &Scenario, strategy: Option<TrackingStrategy>, out: &Pa
             serde_json::to_writer(&mut jsonl, r)?;
             jsonl.write_all(b"\n")?;
             if let Some(frame) = &part.frame {
-                let name = render_name(r);
-                frame.save(out.join(&name)).with_context(|| format!("cannot write {name}"))?;
+                super::run::save_png(frame, &out.join(render_name(r)))?;
             }
             if r.outcome.class == PartClass::Success {
                 successes += 1;

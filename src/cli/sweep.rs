@@ -1,5 +1,6 @@
 //! `celltwin sweep SCENARIO...`: many trials over a grid of `--set` values × seeds × scenarios on
-//! several threads, with progress, resumable output, summaries and JUnit for CI.
+//! several threads, with progress, resumable output, summaries and JUnit for CI. Gantry and UR5
+//! conveyor scenarios alike (a UR5 trial is a part of a belt run).
 
 use std::path::{Path, PathBuf};
 
@@ -48,15 +49,6 @@ pub struct SweepArgs {
 /// Plan the grid, run this shard's trials, summarise; exit 1 when an acceptance is not met.
 pub fn run(args: &SweepArgs) -> anyhow::Result<i32> {
     let sources = args.scenarios.iter().map(|p| ScenarioSource::read(p)).collect::<Result<Vec<_>, _>>()?;
-    for path in &args.scenarios {
-        let scenario = celltwin::scenario::Scenario::load(path)?;
-        anyhow::ensure!(
-            scenario.spec.cell != celltwin::scenario::CellKind::Ur5,
-            "{}: a UR5 conveyor scenario (cell = \"ur5\"); sweep runs gantry scenarios only so far: run it with `celltwin run {}`",
-            path.display(),
-            path.display()
-        );
-    }
     let axes = args.set.iter().map(|s| s.parse::<Axis>()).collect::<Result<Vec<_>, _>>()?;
     let plan = Plan::new(sources, axes, args.seeds)?;
     let shard = match (&args.shard, args.shard_from_env) {

@@ -103,6 +103,7 @@ pub fn run(args: &ValidateArgs) -> anyhow::Result<i32> {
         let setup = closed_loop.prepare(&scenario).map_err(|e| anyhow::anyhow!("{e}"))?;
         match &setup {
             Setup::Failed(cause) => setup_failure = Some(cause.clone()),
+            Setup::Ur5 { .. } => anyhow::bail!("{}: a UR5 conveyor scenario (cell = \"ur5\"); validate checks a frame model in a gantry cell", scenario.source.display()),
             Setup::Ready { twin, .. } => {
                 let d = twin.setup.d_p_mm_per_px;
                 let p = &twin.setup.plans[0];

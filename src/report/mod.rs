@@ -86,14 +86,22 @@ fn num(v: Option<f64>, digits: usize) -> String {
 }
 
 fn points_table(h: &mut String, summary: &Summary) {
+    // UR5 points' detection and tracking errors, when the sweep has any.
+    let ur5 = summary.points.iter().any(|p| p.detection_error_mm.is_some() || p.tracking_error_at_grasp_mm.is_some());
     h.push_str("<h2>Grid points</h2><table><tr><th>point</th><th class=\"l\">scenario</th><th class=\"l\">set</th><th>trials</th><th>success</th>");
     for e in ["x mm", "y mm", "angle °"] {
         write!(h, "<th>{e} max</th><th>{e} mean</th><th>{e} p95</th>").unwrap();
     }
+    if ur5 {
+        for e in ["detection mm", "tracking at grasp mm"] {
+            write!(h, "<th>{e} max</th><th>{e} mean</th><th>{e} p95</th>").unwrap();
+        }
+    }
     h.push_str("<th>cycle s</th><th class=\"l\">failures</th><th class=\"l\">acceptance</th></tr>");
     for p in &summary.points {
         write!(h, "<tr><td>{}</td><td class=\"l\">{}</td><td class=\"l\">{}</td><td>{} / {}</td><td>{:.1} %</td>", p.point, escape(&p.scenario), escape(&p.label()), p.trials, p.planned, 100.0 * p.success_rate).unwrap();
-        for s in [p.place_error_mm_x, p.place_error_mm_y, p.place_error_deg] {
+        let errors = [p.place_error_mm_x, p.place_error_mm_y, p.place_error_deg, p.detection_error_mm, p.tracking_error_at_grasp_mm];
+        for s in &errors[..if ur5 { 5 } else { 3 }] {
             write!(h, "<td>{}</td><td>{}</td><td>{}</td>", num(s.map(|s| s.max), 3), num(s.map(|s| s.mean), 3), num(s.map(|s| s.p95), 3)).unwrap();
         }
         let failures = p.failures.iter().map(|(k, n)| format!("{k} ×{n}")).collect::<Vec<_>>().join(", ");

@@ -36,6 +36,12 @@ pub struct PointSummary {
     pub place_error_deg: Option<Stats>,
     /// Mean simulated cycle time, s.
     pub cycle_s_mean: Option<f64>,
+    /// A UR5 point's detection error in the plane over its detected parts, mm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub detection_error_mm: Option<Stats>,
+    /// A UR5 point's tracking error at the grasp over its grasped parts, mm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tracking_error_at_grasp_mm: Option<Stats>,
     /// Failed trials by class.
     pub failures: BTreeMap<String, u64>,
     /// Whether the acceptance thresholds are met (over the trials found).
@@ -96,6 +102,9 @@ pub fn summarise(plan: &Plan, records: &[TrialRecord]) -> Summary {
             let cycles: Vec<f64> = recs.iter().filter_map(|r| r.outcome.cycle_s).collect();
             let stats = |f: fn(&TrialOutcome) -> Option<f64>| Stats::of_any(&ok.iter().filter_map(|o| f(o)).filter(|v| v.is_finite()).collect::<Vec<_>>());
             let (x, y, deg) = (stats(|o| o.place_error_mm_x), stats(|o| o.place_error_mm_y), stats(|o| o.place_error_deg));
+            // A UR5 part's errors, over every part that has one (as `celltwin run` counts them).
+            let extra = |key: &str| Stats::of_any(&recs.iter().filter_map(|r| r.outcome.extra.get(key).and_then(serde_json::Value::as_f64)).filter(|v| v.is_finite()).collect::<Vec<_>>());
+            let (detection, tracking) = (extra("detection_error_mm"), extra("tracking_error_at_grasp_mm"));
             let a = &p.acceptance;
             let mut problems = Vec::new();
             if trials == 0 {
@@ -103,9 +112,15 @@ pub fn summarise(plan: &Plan, records: &[TrialRecord]) -> Summary {
             } else if success_rate < a.min_success_rate {
                 problems.push(format!("success rate {:.2} % below {:.2} %", 100.0 * success_rate, 100.0 * a.min_success_rate));
             }
-            for (axis, s, limit, unit) in [("x", x, a.max_place_error_mm, "mm"), ("y", y, a.max_place_error_mm, "mm"), ("angle", deg, a.max_place_error_deg, "°")] {
+            for (what, s, limit, unit) in [
+                ("x place error", x, a.max_place_error_mm, "mm"),
+                ("y place error", y, a.max_place_error_mm, "mm"),
+                ("angle place error", deg, a.max_place_error_deg, "°"),
+                ("detection error", detection, a.max_detection_error_mm, "mm"),
+                ("tracking error at the grasp", tracking, a.max_tracking_error_mm, "mm"),
+            ] {
                 if let Some(s) = s.filter(|s| s.max > limit) {
-                    problems.push(format!("max {axis} place error {:.3} {unit} above {limit} {unit}", s.max));
+                    problems.push(format!("max {what} {:.3} {unit} above {limit} {unit}", s.max));
                 }
             }
             if !failures.is_empty() && !problems.is_empty() {
@@ -123,6 +138,8 @@ pub fn summarise(plan: &Plan, records: &[TrialRecord]) -> Summary {
                 place_error_mm_y: y,
                 place_error_deg: deg,
                 cycle_s_mean: (!cycles.is_empty()).then(|| cycles.iter().sum::<f64>() / cycles.len() as f64),
+                detection_error_mm: detection,
+                tracking_error_at_grasp_mm: tracking,
                 failures,
                 accepted: problems.is_empty(),
                 problems,
@@ -150,7 +167,7 @@ fn summary_csv(plan: &Plan, summary: &Summary) -> String {
         write!(out, ",{}", csv_field(&format!("set:{}", a.key))).unwrap();
     }
     out.push_str(",planned,trials,successes,success_rate");
-    for e in ["place_error_mm_x", "place_error_mm_y", "place_error_deg"] {
+    for e in ["place_error_mm_x", "place_error_mm_y", "place_error_deg", "detection_error_mm", "tracking_error_at_grasp_mm"] {
         for s in ["max", "mean", "std", "p95", "p99"] {
             write!(out, ",{e}_{s}").unwrap();
         }
@@ -163,7 +180,7 @@ fn summary_csv(plan: &Plan, summary: &Summary) -> String {
             write!(out, ",{}", csv_field(v)).unwrap();
         }
         write!(out, ",{},{},{},{}", p.planned, p.trials, p.successes, p.success_rate).unwrap();
-        for s in [p.place_error_mm_x, p.place_error_mm_y, p.place_error_deg] {
+        for s in [p.place_error_mm_x, p.place_error_mm_y, p.place_error_deg, p.detection_error_mm, p.tracking_error_at_grasp_mm] {
             for f in [|s: Stats| s.max, |s: Stats| s.mean, |s: Stats| s.std, |s: Stats| s.p95, |s: Stats| s.p99] {
                 write!(out, ",{}", num(s.map(f))).unwrap();
             }
