@@ -49,8 +49,10 @@ const DROP_ABOVE_RIM_M: f64 = 0.05;
 const CARRY_HEIGHT_M: f64 = 0.16;
 /// A region within this distance of a known part's predicted place is that part, m.
 const SAME_PART_M: f64 = 0.025;
-/// The PID lowers and raises its height target at this speed, m/s.
+/// The PID lowers its height target at this speed, m/s ...
 const PID_Z_SPEED_M_S: f64 = 0.12;
+/// ... and raises it, with the part held, at this one, m/s.
+const PID_LIFT_SPEED_M_S: f64 = 0.4;
 /// The PID is at the grasp height when its height error is below this, m.
 const PID_Z_TOLERANCE_M: f64 = 0.0008;
 /// Clearance the arm's links keep to the belt and the bins, m.
@@ -563,25 +565,38 @@ impl<'s> TrackingLoop<'s> {
         Ok(())
     }
 
-    /// Plan a joint move from the last command back to the belt: to the waiting pose, or, when
-    /// parts may have passed beyond the waiting view while the arm was away (the unseen stretch
-    /// reaches past it by the time the arm is back), to a look pose over the stretch's downstream
-    /// end (within the reachable window).
+    /// Plan a joint move from the last command back to the belt: to the waiting pose; or, for the
+    /// PID chase, over the next queued part (the cup above where the part will be when the arm
+    /// is there, at the waiting pose's height: the chase then starts over it, its camera on it), or,
+    /// when parts may have passed beyond the waiting view while the arm was away (the unseen
+    /// stretch reaches past it by the time the arm is back), to a look pose over the stretch's
+    /// downstream end, no further than a found part could still be caught.
     fn to_wait(&mut self, now: f64) -> Result<(), ControlError> {
         let s = self.setup;
         let mv = JointMove::plan(self.command, s.wait_joints, &s.joint_limits).map_err(|e| ControlError::Unreachable { what: "the waiting pose".into(), reason: e.to_string() })?;
         self.looking_at = None;
-        if let Some((end, at_s)) = self.unseen {
+        if s.strategy == TrackingStrategy::Pid {
             let back_s = now + mv.duration_s();
-            let end_then = end + s.belt.speed_m_s * (back_s - at_s);
-            let look = (end_then - s.view_reach_m).min(s.belt.window_m[1] - s.view_reach_m);
-            if end_then > s.wait_along_m + s.view_reach_m && look > s.wait_along_m + s.view_reach_m / 2.0 {
-                let to_look = s.wait_pose(look, s.camera_height_m).ok().and_then(|q| JointMove::plan(self.command, q, &s.joint_limits).ok().filter(|m| m.check_clearance(&s.arm, &s.tool, &s.obstacles, s.period_s).is_ok()));
-                if let Some(m) = to_look {
-                    self.looking_at = Some(look);
-                    self.phase = Phase::ToWait { mv: m, start_s: now, rise: false };
-                    return Ok(());
+            let v = s.belt.direction * s.belt.speed_m_s;
+            let next = self.targets.iter().filter(|t| t.report.status == TargetStatus::Queued).map(|t| t.fix_grasp + v * (back_s - t.fix_s)).max_by(|a, b| s.belt.along(a).total_cmp(&s.belt.along(b)));
+            let wait_tip_z = s.tip(&s.wait_joints).z;
+            let pose = match (next, self.unseen) {
+                (Some(g), _) if s.belt.along(&g) < s.belt.window_m[1] => {
+                    let tip = Point3::new(g.x, g.y, wait_tip_z);
+                    s.arm.nearest(&s.tool0_for_tip(&tip), &s.reference_joints(&tip)).ok()
                 }
+                (None, Some((end, at_s))) => {
+                    let end_then = end + s.belt.speed_m_s * (back_s - at_s);
+                    let look = (end_then - s.view_reach_m).min(s.belt.window_m[1] - s.belt.speed_m_s * APPROACH_ESTIMATE_S - 2.0 * s.view_reach_m);
+                    (end_then > s.wait_along_m + s.view_reach_m && look > s.wait_along_m + s.view_reach_m / 2.0).then(|| s.wait_pose(look, s.camera_height_m).ok()).flatten()
+                }
+                _ => None,
+            };
+            let to = pose.and_then(|q| JointMove::plan(self.command, q, &s.joint_limits).ok().filter(|m| m.check_clearance(&s.arm, &s.tool, &s.obstacles, s.period_s).is_ok()).map(|m| (q, m)));
+            if let Some((q, m)) = to {
+                self.looking_at = Some(s.belt.along(&Point3::from(s.camera_in_base(&q).translation.vector)));
+                self.phase = Phase::ToWait { mv: m, start_s: now, rise: false };
+                return Ok(());
             }
         }
         self.phase = Phase::ToWait { mv, start_s: now, rise: false };
@@ -624,7 +639,12 @@ impl<'s> TrackingLoop<'s> {
                         }
                         Some(look) => {
                             self.poll(obs, hw, View::Look)?;
-                            self.unseen = Some(((look - s.view_reach_m).max(s.wait_along_m), now));
+                            // The view covers the unseen stretch's downstream end: it ends upstream of it now.
+                            if let Some((end, at_s)) = self.unseen
+                                && look + s.view_reach_m >= end + s.belt.speed_m_s * (now - at_s)
+                            {
+                                self.unseen = Some(((look - s.view_reach_m).max(s.wait_along_m), now));
+                            }
                         }
                     }
                 }
@@ -992,7 +1012,7 @@ impl<'s> TrackingLoop<'s> {
             Chase::Match => {}
             Chase::Descend => z_target = (z_target - dz).max(bottom),
             Chase::Hold => z_target = bottom,
-            Chase::Lift => z_target = (z_target + dz).min(s.belt.origin.z + CARRY_HEIGHT_M),
+            Chase::Lift => z_target = (z_target + PID_LIFT_SPEED_M_S * s.period_s).min(s.belt.origin.z + CARRY_HEIGHT_M),
         }
         // The chase is in the belt's plane (§2.6: the height is not tracked): the PID drives x and
         // y on the measured error; the height is commanded straight, at most the tool's speed.
