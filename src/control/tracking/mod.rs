@@ -49,6 +49,10 @@ const DROP_ABOVE_RIM_M: f64 = 0.05;
 const CARRY_HEIGHT_M: f64 = 0.16;
 /// A region within this distance of a known part's predicted place is that part, m.
 const SAME_PART_M: f64 = 0.025;
+/// A detection is central when the part's image lies within this distance of the image centre
+/// along the belt, px; the PID chase takes an off-centre one again, centred, before it starts
+/// (near the image's edge the part's side walls show and shift its region).
+const CENTRAL_PX: f64 = 60.0;
 /// The PID lowers its height target at this speed, m/s ...
 const PID_Z_SPEED_M_S: f64 = 0.12;
 /// ... and raises it, with the part held, at this one, m/s.
@@ -437,6 +441,10 @@ struct Target {
     fix_grasp: Point3<f64>,
     /// The time of that sighting, s.
     fix_s: f64,
+    /// Whether it was detected within `CENTRAL_PX` of the image centre along the belt.
+    central: bool,
+    /// Whether a look pose has tried to take it again (once is enough).
+    retaken: bool,
 }
 
 /// Which view a picture of the belt is taken from.
@@ -566,8 +574,9 @@ impl<'s> TrackingLoop<'s> {
     }
 
     /// Plan a joint move from the last command back to the belt: to the waiting pose; or, for the
-    /// PID chase, over the next queued part (the cup above where the part will be when the arm
-    /// is there, at the waiting pose's height: the chase then starts over it, its camera on it), or,
+    /// PID chase, over the next queued part (the camera above where the part will be when the arm
+    /// is there, at the waiting pose's height: it is taken again there if it was detected
+    /// off-centre, and the chase starts over it, its camera on it), or,
     /// when parts may have passed beyond the waiting view while the arm was away (the unseen
     /// stretch reaches past it by the time the arm is back), to a look pose over the stretch's
     /// downstream end, no further than a found part could still be caught.
@@ -579,12 +588,8 @@ impl<'s> TrackingLoop<'s> {
             let back_s = now + mv.duration_s();
             let v = s.belt.direction * s.belt.speed_m_s;
             let next = self.targets.iter().filter(|t| t.report.status == TargetStatus::Queued).map(|t| t.fix_grasp + v * (back_s - t.fix_s)).max_by(|a, b| s.belt.along(a).total_cmp(&s.belt.along(b)));
-            let wait_tip_z = s.tip(&s.wait_joints).z;
             let pose = match (next, self.unseen) {
-                (Some(g), _) if s.belt.along(&g) < s.belt.window_m[1] => {
-                    let tip = Point3::new(g.x, g.y, wait_tip_z);
-                    s.arm.nearest(&s.tool0_for_tip(&tip), &s.reference_joints(&tip)).ok()
-                }
+                (Some(g), _) if s.belt.along(&g) < s.belt.window_m[1] => s.wait_pose(s.belt.along(&g), s.camera_height_m).ok(),
                 (None, Some((end, at_s))) => {
                     let end_then = end + s.belt.speed_m_s * (back_s - at_s);
                     let look = (end_then - s.view_reach_m).min(s.belt.window_m[1] - s.belt.speed_m_s * APPROACH_ESTIMATE_S - 2.0 * s.view_reach_m);
@@ -648,13 +653,15 @@ impl<'s> TrackingLoop<'s> {
                         }
                     }
                 }
-                let next = self.start_next(obs)?;
+                // The PID chase's next part, detected off-centre: first over it, to take it again.
+                let retake = s.strategy == TrackingStrategy::Pid && self.targets.iter().filter(|t| t.report.status == TargetStatus::Queued).max_by(|a, b| s.belt.along(&a.fix_grasp).total_cmp(&s.belt.along(&b.fix_grasp))).is_some_and(|t| !t.central && !t.retaken);
+                let next = if retake { Phase::Waiting } else { self.start_next(obs)? };
                 if !matches!(next, Phase::Waiting) {
                     // Leaving the waiting pose: what enters its view from now on is unseen.
                     self.unseen.get_or_insert((s.wait_along_m, self.wait_seen_s));
                     self.next_chase_poll_s = now + s.chase_detect_period_s;
                     next
-                } else if polled && self.looking_at.is_some() {
+                } else if retake || (polled && self.looking_at.is_some()) {
                     // Nothing to pick at the look pose: on upstream, or back to the waiting pose.
                     self.to_wait(now)?;
                     std::mem::replace(&mut self.phase, Phase::Waiting)
@@ -744,13 +751,16 @@ impl<'s> TrackingLoop<'s> {
                 blobs.clear();
             }
         }
-        let known: Vec<Point3<f64>> = self.targets.iter().filter(|t| matches!(t.report.status, TargetStatus::Queued | TargetStatus::Active | TargetStatus::Missed { .. })).map(|t| self.predicted_centre(t, obs.belt_counts)).collect();
+        let along_px = |b: &crate::vision::parts::Blob| (b.centroid_px[0] - c.cx_px) * d_img.x + (b.centroid_px[1] - c.cy_px) * d_img.y;
+        // From a look pose, a queued part detected off-centre is taken again where it lies central.
+        let again = |t: &Target| view == View::Look && t.report.status == TargetStatus::Queued && !t.central && !t.retaken;
+        let known: Vec<(Point3<f64>, bool)> = self.targets.iter().filter(|t| matches!(t.report.status, TargetStatus::Queued | TargetStatus::Active | TargetStatus::Missed { .. })).map(|t| (self.predicted_centre(t, obs.belt_counts), again(t))).collect();
         let fresh: Vec<_> = blobs
             .into_iter()
             .filter(|b| {
-                let along = (b.centroid_px[0] - c.cx_px) * d_img.x + (b.centroid_px[1] - c.cy_px) * d_img.y;
                 let p = on_belt(b);
-                along >= -zone_px && !known.iter().any(|k| (k.xy() - p.xy()).norm() < SAME_PART_M)
+                let along = along_px(b);
+                along >= -zone_px && known.iter().all(|(k, again)| (k.xy() - p.xy()).norm() >= SAME_PART_M || (*again && along.abs() <= CENTRAL_PX))
             })
             .collect();
         if !fresh.is_empty() {
@@ -762,6 +772,11 @@ impl<'s> TrackingLoop<'s> {
             };
             let (found, _rejected) = s.detector.locate(&fresh, &camera, depth.as_ref());
             for d in found {
+                let central = {
+                    let (du, dv) = (d.centre_px[0] - c.cx_px, d.centre_px[1] - c.cy_px);
+                    (du * d_img.x + dv * d_img.y).abs() <= CENTRAL_PX
+                };
+                let redetected = self.targets.iter().position(|t| again(t) && (self.predicted_centre(t, obs.belt_counts).xy() - d.centre_base.xy()).norm() < SAME_PART_M);
                 let p = |v: &Point3<f64>| [v.x * 1e3, v.y * 1e3, v.z * 1e3];
                 let report = TargetReport {
                     part_type: s.detector.parts[d.part_type].name.clone(),
@@ -781,7 +796,16 @@ impl<'s> TrackingLoop<'s> {
                     released_s: None,
                     status: TargetStatus::Queued,
                 };
-                self.targets.push(Target { fix_grasp: d.grasp_base, fix_s: obs.time_s, detection: d, report });
+                let target = Target { fix_grasp: d.grasp_base, fix_s: obs.time_s, detection: d, report, central, retaken: false };
+                match redetected {
+                    Some(i) => self.targets[i] = target,
+                    None => self.targets.push(target),
+                }
+            }
+        }
+        if view == View::Look {
+            for t in self.targets.iter_mut().filter(|t| t.report.status == TargetStatus::Queued) {
+                t.retaken = true;
             }
         }
         self.vision_wall_s += started.elapsed().as_secs_f64();
