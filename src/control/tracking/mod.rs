@@ -754,6 +754,7 @@ impl<'s> TrackingLoop<'s> {
         let along_px = |b: &crate::vision::parts::Blob| (b.centroid_px[0] - c.cx_px) * d_img.x + (b.centroid_px[1] - c.cy_px) * d_img.y;
         // From a look pose, a queued part detected off-centre is taken again where it lies central.
         let again = |t: &Target| view == View::Look && t.report.status == TargetStatus::Queued && !t.central && !t.retaken;
+        let tried: Vec<usize> = (0..self.targets.len()).filter(|&i| again(&self.targets[i])).collect();
         let known: Vec<(Point3<f64>, bool)> = self.targets.iter().filter(|t| matches!(t.report.status, TargetStatus::Queued | TargetStatus::Active | TargetStatus::Missed { .. })).map(|t| (self.predicted_centre(t, obs.belt_counts), again(t))).collect();
         let fresh: Vec<_> = blobs
             .into_iter()
@@ -803,10 +804,9 @@ impl<'s> TrackingLoop<'s> {
                 }
             }
         }
-        if view == View::Look {
-            for t in self.targets.iter_mut().filter(|t| t.report.status == TargetStatus::Queued) {
-                t.retaken = true;
-            }
+        // Those this look could take again have had their try (a part found now has not).
+        for i in tried {
+            self.targets[i].retaken = true;
         }
         self.vision_wall_s += started.elapsed().as_secs_f64();
         Ok(())
