@@ -699,9 +699,6 @@ pub struct Tracking {
     pub rate_hz: f64,
     /// How often the waiting arm takes a picture of the belt, Hz.
     pub detect_hz: f64,
-    /// How often the PID chase takes a picture of the part it chases while the part is in view,
-    /// Hz (the colour stream runs at up to 30).
-    pub chase_detect_hz: f64,
     /// The PID's proportional gains along x, y, z (eq. 14, per control period).
     pub kp: [f64; 3],
     /// The integral gains.
@@ -731,7 +728,6 @@ impl Default for Tracking {
             strategy: TrackingStrategy::Conveyor,
             rate_hz: 100.0,
             detect_hz: 4.0,
-            chase_detect_hz: 15.0,
             kp: [0.1, 0.1, 0.1],
             ki: [0.002, 0.002, 0.002],
             kd: [0.05, 0.05, 0.05],
@@ -1107,7 +1103,6 @@ fn validate_ur5_cell(src: &SourceText, s: &ScenarioFile) -> Result<(), InputErro
     let t = &s.tracking;
     check_range(src, "tracking.rate_hz", t.rate_hz, 10.0, 1000.0)?;
     check_range(src, "tracking.detect_hz", t.detect_hz, 0.1, 60.0)?;
-    check_range(src, "tracking.chase_detect_hz", t.chase_detect_hz, 0.1, 60.0)?;
     for (key, gains, hi) in [("tracking.kp", t.kp, 1.0), ("tracking.ki", t.ki, 1.0), ("tracking.kd", t.kd, 1.0)] {
         for (axis, g) in ["x", "y", "z"].iter().zip(gains) {
             check_range(src, &format!("{key} ({axis})"), g, 0.0, hi)?;

@@ -109,8 +109,7 @@ impl Detector {
     }
 
     /// The parts of `blobs` (found in a frame whose colour camera was at `camera_in_base`, with
-    /// `depth` registered to it when measured, else on the types' nominal top planes): type,
-    /// centre, angle and position in the base frame.
+    /// `depth` registered to it when measured): type, centre, angle and position in the base frame.
     pub fn locate(&self, blobs: &[Blob], camera_in_base: &Isometry3<f64>, depth: Option<&ColorDepth>) -> (Vec<Detection>, Vec<Rejected>) {
         let segments = self.segments();
         let mut found = Vec::new();
@@ -154,9 +153,8 @@ impl Detector {
     }
 
     /// The depth of a region's top face along the colour camera's axis: the median of the
-    /// measured depth over the region (eroded by two pixels, away from its edges), or, with the
-    /// plane as source or no depth measured (a colour-only exposure), where the ray through its
-    /// centre meets the nominal top plane of part `spec`.
+    /// measured depth over the region (eroded by two pixels, away from its edges), or where the
+    /// ray through its centre meets the nominal top plane of part `spec`.
     fn top_depth(&self, b: &Blob, camera_in_base: &Isometry3<f64>, spec: &PartSpec, depth: Option<&ColorDepth>) -> Option<f64> {
         match (self.depth, depth) {
             (DepthSource::Stereo, Some(d)) => {
@@ -179,7 +177,8 @@ impl Detector {
                 zs.sort_by(f32::total_cmp);
                 Some(f64::from(zs[zs.len() / 2]))
             }
-            (DepthSource::Plane, _) | (DepthSource::Stereo, None) => {
+            (DepthSource::Stereo, None) => None,
+            (DepthSource::Plane, _) => {
                 let ray_cam = Vector3::new((b.centroid_px[0] - self.color.cx_px) / self.color.fx_px, (b.centroid_px[1] - self.color.cy_px) / self.color.fy_px, 1.0);
                 let ray = camera_in_base.rotation * ray_cam;
                 let origin = camera_in_base.translation.vector;

@@ -7,13 +7,6 @@
 //! A part that would leave the reachable window before it can be grasped is missed, not waited
 //! for; a plan that would bring the arm or its tool too near the belt or a bin is refused.
 //!
-//! The PID chase closes its loop on the camera: while the chased part lies wholly in the colour
-//! imager's view it is sighted again at `tracking.chase_detect_hz` and its predicted place (eq. 8)
-//! runs on from the latest sighting; parts new to the controller seen from the chase are queued.
-//! Parts that pass beyond the waiting pose's view while the arm is away are looked for on its way
-//! back: when the stretch of belt no picture has covered since the arm left reaches past that view,
-//! the arm looks first over the stretch's downstream end, then steps back upstream to wait.
-//!
 //! [`TrackingLoop::step`] is called once per world step and acts at the control rate
 //! (`tracking.rate_hz`); it reaches the cell only through [`crate::port::ArmIo`] and the
 //! [`RgbdSource`] it is handed, and knows only the scenario's nominal specs and its own hand-eye
@@ -49,14 +42,8 @@ const DROP_ABOVE_RIM_M: f64 = 0.05;
 const CARRY_HEIGHT_M: f64 = 0.16;
 /// A region within this distance of a known part's predicted place is that part, m.
 const SAME_PART_M: f64 = 0.025;
-/// A detection is central when the part's image lies within this distance of the image centre
-/// along the belt, px; the PID chase takes an off-centre one again, centred, before it starts
-/// (near the image's edge the part's side walls show and shift its region).
-const CENTRAL_PX: f64 = 60.0;
-/// The PID lowers its height target at this speed, m/s ...
+/// The PID lowers and raises its height target at this speed, m/s.
 const PID_Z_SPEED_M_S: f64 = 0.12;
-/// ... and raises it, with the part held, at this one, m/s.
-const PID_LIFT_SPEED_M_S: f64 = 0.4;
 /// The PID is at the grasp height when its height error is below this, m.
 const PID_Z_TOLERANCE_M: f64 = 0.0008;
 /// Clearance the arm's links keep to the belt and the bins, m.
@@ -127,8 +114,6 @@ pub struct DepthSetup {
     pub color_from_ir: Isometry3<f64>,
     /// The colour frames' size, px.
     pub color_size: (u32, u32),
-    /// The nearest depth the matcher measures, m.
-    pub near_m: f64,
 }
 
 impl DepthSetup {
@@ -140,7 +125,7 @@ impl DepthSetup {
         let [near, far] = spec.depth_range_mm.map(|v| v * 1e-3);
         let params = StereoParams::for_depth_range(&rig, near, far)?;
         let color_from_ir = Isometry3::translation(-spec.color_position_mm[0] * 1e-3, -spec.color_position_mm[1] * 1e-3, -spec.color_position_mm[2] * 1e-3);
-        Ok(DepthSetup { rig, params, color_from_ir, color_size: (spec.color_resolution_px[0], spec.color_resolution_px[1]), near_m: near })
+        Ok(DepthSetup { rig, params, color_from_ir, color_size: (spec.color_resolution_px[0], spec.color_resolution_px[1]) })
     }
 
     /// The depth measured from an infrared pair, registered to the colour imager.
@@ -170,15 +155,6 @@ pub struct TrackingSetup {
     pub period_s: f64,
     /// The camera polling period while waiting, s.
     pub detect_period_s: f64,
-    /// The camera period while the PID chases a part it can see, s.
-    pub chase_detect_period_s: f64,
-    /// How far along the belt, either side of a look pose's centre, a part of any type lies wholly
-    /// in the colour imager's view at the waiting height, m (nominal geometry).
-    pub view_reach_m: f64,
-    /// Where the waiting pose looks, m along the belt from its origin.
-    pub wait_along_m: f64,
-    /// The waiting camera's height above the belt, m.
-    pub camera_height_m: f64,
     /// PID gains per axis (eq. 14).
     pub gains: [[f64; 3]; 3],
     /// The PID descends after its horizontal error stays below this, m ...
@@ -265,10 +241,6 @@ impl TrackingSetup {
             strategy: t.strategy,
             period_s: 1.0 / t.rate_hz,
             detect_period_s: 1.0 / t.detect_hz,
-            chase_detect_period_s: 1.0 / t.chase_detect_hz,
-            view_reach_m: 0.0,
-            wait_along_m: t.wait_mm * 1e-3,
-            camera_height_m: t.camera_height_mm * 1e-3,
             gains: [t.kp, t.ki, t.kd],
             match_tolerance_m: t.match_tolerance_mm * 1e-3,
             match_time_s: t.match_time_s,
@@ -284,24 +256,7 @@ impl TrackingSetup {
             depth: DepthSetup::from_spec(rgbd)?,
         };
         setup.wait_joints = setup.wait_pose(t.wait_mm * 1e-3, t.camera_height_mm * 1e-3)?;
-        setup.view_reach_m = setup.view_reach(&setup.wait_joints);
         Ok(setup)
-    }
-
-    /// How far along the belt from the view's centre a part of any type still lies wholly in the
-    /// colour imager's view, with the camera at joints `q` (looking down at the belt), m: the
-    /// distance to the image's border along the belt's direction in the image, at the belt's
-    /// depth, less the largest part's radius and a 10 mm margin.
-    fn view_reach(&self, q: &[f64; 6]) -> f64 {
-        let camera = self.camera_in_base(q);
-        let c = &self.detector.color;
-        let d_cam = camera.rotation.inverse() * self.belt.direction;
-        let depth = (camera.translation.z - self.belt.origin.z).max(0.0);
-        // Along the belt by s from the view's centre: u = cx + fx·s·dx/depth, v = cy + fy·s·dy/depth.
-        let to_border = |half_px: f64, f_px: f64, comp: f64| if comp.abs() < 1e-12 { f64::INFINITY } else { half_px * depth / (f_px * comp.abs()) };
-        let s = to_border(c.cx_px, c.fx_px, d_cam.x).min(to_border(c.cy_px, c.fy_px, d_cam.y));
-        let radius = self.detector.parts.iter().flat_map(|p| p.template.outline.points.iter().map(|v| v.coords.norm())).fold(0.0, f64::max);
-        (s - radius - 0.01).max(0.0)
     }
 
     /// The waiting pose: the colour imager `height_m` above the belt's middle, `along_m` along it,
@@ -431,32 +386,11 @@ pub struct TargetReport {
     pub status: TargetStatus,
 }
 
-/// A detected part being handled: the detection, its report, and the latest fix of its grasp
-/// point (the detection's, then each new sighting's while the PID chases it).
+/// A detected part being handled: the detection and its report.
 #[derive(Debug, Clone)]
 struct Target {
     detection: Detection,
     report: TargetReport,
-    /// The grasp point in the base frame at the latest sighting, m.
-    fix_grasp: Point3<f64>,
-    /// The time of that sighting, s.
-    fix_s: f64,
-    /// Whether it was detected within `CENTRAL_PX` of the image centre along the belt.
-    central: bool,
-    /// Whether a look pose has tried to take it again (once is enough).
-    retaken: bool,
-}
-
-/// Which view a picture of the belt is taken from.
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum View {
-    /// The waiting pose: new parts are taken once they reach the detection zone.
-    Wait,
-    /// A look pose downstream of it: every part wholly in view is taken.
-    Look,
-    /// Chasing target `usize` (PID): its grasp point is refreshed; new parts are taken when the
-    /// camera is within the depth range's reach of the belt.
-    Chase(usize),
 }
 
 /// A Cartesian segment of conveyor tracking (in the belt's moving frame).
@@ -480,10 +414,9 @@ enum Chase {
 /// What the controller is doing.
 #[derive(Debug, Clone)]
 enum Phase {
-    /// A joint move to the waiting pose or a look pose; with `rise`, a rise clear of the belt
-    /// after a part was given up, and back to the belt after it.
-    ToWait { mv: JointMove, start_s: f64, rise: bool },
-    /// At the waiting pose (or a look pose), polling the camera.
+    /// A joint move to the waiting pose.
+    ToWait { mv: JointMove, start_s: f64 },
+    /// At the waiting pose, polling the camera.
     Waiting,
     /// Conveyor tracking: a line in the belt's frame; the frame's motion taken up over `blend_s`
     /// from the start.
@@ -514,15 +447,6 @@ pub struct TrackingLoop<'s> {
     next_tick_s: f64,
     next_poll_s: f64,
     started: bool,
-    /// The along-belt centre of the look pose the arm waits at, m; `None` at the waiting pose.
-    looking_at: Option<f64>,
-    /// The downstream end of the stretch of belt between the waiting view's centre and it that no
-    /// picture has covered since the arm left the waiting pose, m along the belt, and when it was
-    /// there, s (the stretch moves with the belt); `None` while the arm watches from the waiting pose.
-    unseen: Option<(f64, f64)>,
-    /// The last picture from the waiting pose, s.
-    wait_seen_s: f64,
-    next_chase_poll_s: f64,
     /// Wall-clock spent in vision (detection), s (not part of any record).
     pub vision_wall_s: f64,
     /// The stereo matcher's scratch memory.
@@ -532,7 +456,7 @@ pub struct TrackingLoop<'s> {
 impl<'s> TrackingLoop<'s> {
     /// A loop with nothing detected yet; its first step sends the arm to the waiting pose.
     pub fn new(setup: &'s TrackingSetup) -> TrackingLoop<'s> {
-        TrackingLoop { setup, phase: Phase::Waiting, targets: Vec::new(), command: setup.wait_joints, next_tick_s: 0.0, next_poll_s: 0.0, started: false, looking_at: None, unseen: None, wait_seen_s: 0.0, next_chase_poll_s: 0.0, vision_wall_s: 0.0, matcher: StereoMatcher::default() }
+        TrackingLoop { setup, phase: Phase::Waiting, targets: Vec::new(), command: setup.wait_joints, next_tick_s: 0.0, next_poll_s: 0.0, started: false, vision_wall_s: 0.0, matcher: StereoMatcher::default() }
     }
 
     /// Every detected part's report so far, in detection order.
@@ -573,38 +497,10 @@ impl<'s> TrackingLoop<'s> {
         Ok(())
     }
 
-    /// Plan a joint move from the last command back to the belt: to the waiting pose; or, for the
-    /// PID chase, over the next queued part (the camera above where the part will be when the arm
-    /// is there, at the waiting pose's height: it is taken again there if it was detected
-    /// off-centre, and the chase starts over it, its camera on it), or,
-    /// when parts may have passed beyond the waiting view while the arm was away (the unseen
-    /// stretch reaches past it by the time the arm is back), to a look pose over the stretch's
-    /// downstream end, no further than a found part could still be caught.
+    /// Plan a joint move from the last command to the waiting pose.
     fn to_wait(&mut self, now: f64) -> Result<(), ControlError> {
-        let s = self.setup;
-        let mv = JointMove::plan(self.command, s.wait_joints, &s.joint_limits).map_err(|e| ControlError::Unreachable { what: "the waiting pose".into(), reason: e.to_string() })?;
-        self.looking_at = None;
-        if s.strategy == TrackingStrategy::Pid {
-            let back_s = now + mv.duration_s();
-            let v = s.belt.direction * s.belt.speed_m_s;
-            let next = self.targets.iter().filter(|t| t.report.status == TargetStatus::Queued).map(|t| t.fix_grasp + v * (back_s - t.fix_s)).max_by(|a, b| s.belt.along(a).total_cmp(&s.belt.along(b)));
-            let pose = match (next, self.unseen) {
-                (Some(g), _) if s.belt.along(&g) < s.belt.window_m[1] => s.wait_pose(s.belt.along(&g), s.camera_height_m).ok(),
-                (None, Some((end, at_s))) => {
-                    let end_then = end + s.belt.speed_m_s * (back_s - at_s);
-                    let look = (end_then - s.view_reach_m).min(s.belt.window_m[1] - s.belt.speed_m_s * APPROACH_ESTIMATE_S - 2.0 * s.view_reach_m);
-                    (end_then > s.wait_along_m + s.view_reach_m && look > s.wait_along_m + s.view_reach_m / 2.0).then(|| s.wait_pose(look, s.camera_height_m).ok()).flatten()
-                }
-                _ => None,
-            };
-            let to = pose.and_then(|q| JointMove::plan(self.command, q, &s.joint_limits).ok().filter(|m| m.check_clearance(&s.arm, &s.tool, &s.obstacles, s.period_s).is_ok()).map(|m| (q, m)));
-            if let Some((q, m)) = to {
-                self.looking_at = Some(s.belt.along(&Point3::from(s.camera_in_base(&q).translation.vector)));
-                self.phase = Phase::ToWait { mv: m, start_s: now, rise: false };
-                return Ok(());
-            }
-        }
-        self.phase = Phase::ToWait { mv, start_s: now, rise: false };
+        let mv = JointMove::plan(self.command, self.setup.wait_joints, &self.setup.joint_limits).map_err(|e| ControlError::Unreachable { what: "the waiting pose".into(), reason: e.to_string() })?;
+        self.phase = Phase::ToWait { mv, start_s: now };
         Ok(())
     }
 
@@ -620,54 +516,22 @@ impl<'s> TrackingLoop<'s> {
         let now = obs.time_s;
         let s = self.setup;
         Ok(match phase {
-            Phase::ToWait { mv, start_s, rise } => {
+            Phase::ToWait { mv, start_s } => {
                 let t = now - start_s + s.period_s;
                 self.servo(hw, mv.at(t).0)?;
-                if t < mv.duration_s() {
-                    Phase::ToWait { mv, start_s, rise }
-                } else if rise {
-                    self.after_part(now)?
-                } else {
+                if t >= mv.duration_s() {
                     self.next_poll_s = now;
                     Phase::Waiting
+                } else {
+                    Phase::ToWait { mv, start_s }
                 }
             }
             Phase::Waiting => {
-                let polled = now + 1e-9 >= self.next_poll_s;
-                if polled {
+                if now + 1e-9 >= self.next_poll_s {
                     self.next_poll_s = now + s.detect_period_s;
-                    match self.looking_at {
-                        None => {
-                            self.poll(obs, hw, View::Wait)?;
-                            self.unseen = None;
-                            self.wait_seen_s = now;
-                        }
-                        Some(look) => {
-                            self.poll(obs, hw, View::Look)?;
-                            // The view covers the unseen stretch's downstream end: it ends upstream of it now.
-                            if let Some((end, at_s)) = self.unseen
-                                && look + s.view_reach_m >= end + s.belt.speed_m_s * (now - at_s)
-                            {
-                                self.unseen = Some(((look - s.view_reach_m).max(s.wait_along_m), now));
-                            }
-                        }
-                    }
+                    self.poll(obs, hw)?;
                 }
-                // The PID chase's next part, detected off-centre: first over it, to take it again.
-                let retake = s.strategy == TrackingStrategy::Pid && self.targets.iter().filter(|t| t.report.status == TargetStatus::Queued).max_by(|a, b| s.belt.along(&a.fix_grasp).total_cmp(&s.belt.along(&b.fix_grasp))).is_some_and(|t| !t.central && !t.retaken);
-                let next = if retake { Phase::Waiting } else { self.start_next(obs)? };
-                if !matches!(next, Phase::Waiting) {
-                    // Leaving the waiting pose: what enters its view from now on is unseen.
-                    self.unseen.get_or_insert((s.wait_along_m, self.wait_seen_s));
-                    self.next_chase_poll_s = now + s.chase_detect_period_s;
-                    next
-                } else if retake || (polled && self.looking_at.is_some()) {
-                    // Nothing to pick at the look pose: on upstream, or back to the waiting pose.
-                    self.to_wait(now)?;
-                    std::mem::replace(&mut self.phase, Phase::Waiting)
-                } else {
-                    next
-                }
+                self.start_next(obs)?
             }
             Phase::Line { target, stage, line, start_s, start_counts, holding_since, blend_s } => self.line_tick(target, stage, line, start_s, start_counts, holding_since, blend_s, obs, hw)?,
             Phase::Leave { target, from, velocity, start_s, duration_s } => {
@@ -711,57 +575,29 @@ impl<'s> TrackingLoop<'s> {
         Ok(std::mem::replace(&mut self.phase, Phase::Waiting))
     }
 
-    /// Take a picture from `view`; queue the parts fully in view that are not known yet (from the
-    /// waiting pose, those that have reached the detection zone: within a polling period's travel
-    /// of the image centre, or past it); while chasing, refresh the chased part's fix from its
-    /// region in the colour frame (its top face deprojected on its type's nominal top plane).
-    fn poll(&mut self, obs: &ArmObservation, hw: &mut dyn ArmHardware, view: View) -> Result<(), ControlError> {
+    /// Take a picture; queue the parts fully in view that are not known yet and have reached the
+    /// detection zone (within a polling period's travel of the image centre, or past it).
+    fn poll(&mut self, obs: &ArmObservation, hw: &mut dyn ArmHardware) -> Result<(), ControlError> {
         let started = std::time::Instant::now();
         let s = self.setup;
         let shot = hw.capture_rgbd(false)?;
         let camera = s.camera_in_base(&obs.joints_rad);
-        let mut blobs = s.detector.blobs(&shot.color);
+        let blobs = s.detector.blobs(&shot.color);
         let c = &s.detector.color;
         // The belt's direction in the image, and the zone's start upstream of the centre.
         let d_cam = camera.rotation.inverse() * s.belt.direction;
         let d_img = nalgebra::Vector2::new(d_cam.x, d_cam.y).normalize();
         let depth_guess = (camera.translation.z - s.belt.origin.z).max(0.05);
-        let zone_px = match view {
-            View::Wait => 1.2 * s.belt.speed_m_s * s.detect_period_s * c.fx_px / depth_guess + 15.0,
-            View::Look | View::Chase(_) => f64::INFINITY,
-        };
-        let on_belt = |b: &crate::vision::parts::Blob| {
-            let ray = camera.rotation * Vector3::new((b.centroid_px[0] - c.cx_px) / c.fx_px, (b.centroid_px[1] - c.cy_px) / c.fy_px, 1.0);
-            let t = (s.belt.origin.z - camera.translation.z) / ray.z;
-            Point3::from(camera.translation.vector + ray * t)
-        };
-        if let View::Chase(i) = view {
-            let predicted = self.predicted_grasp(&self.targets[i], obs) - (self.targets[i].detection.grasp_base - self.targets[i].detection.centre_base);
-            let nearest = (0..blobs.len()).filter(|&k| (on_belt(&blobs[k]).xy() - predicted.xy()).norm() < SAME_PART_M).min_by(|&a, &b| (on_belt(&blobs[a]).xy() - predicted.xy()).norm().total_cmp(&(on_belt(&blobs[b]).xy() - predicted.xy()).norm()));
-            if let Some(k) = nearest {
-                let blob = blobs.swap_remove(k);
-                let (found, _) = s.detector.locate(std::slice::from_ref(&blob), &camera, None);
-                if let Some(d) = found.into_iter().find(|d| d.part_type == self.targets[i].detection.part_type) {
-                    self.targets[i].fix_grasp = d.grasp_base;
-                    self.targets[i].fix_s = obs.time_s;
-                }
-            }
-            // New parts need the measured depth: only within the stereo's range.
-            if depth_guess < s.depth.near_m + 0.05 {
-                blobs.clear();
-            }
-        }
-        let along_px = |b: &crate::vision::parts::Blob| (b.centroid_px[0] - c.cx_px) * d_img.x + (b.centroid_px[1] - c.cy_px) * d_img.y;
-        // From a look pose, a queued part detected off-centre is taken again where it lies central.
-        let again = |t: &Target| view == View::Look && t.report.status == TargetStatus::Queued && !t.central && !t.retaken;
-        let tried: Vec<usize> = (0..self.targets.len()).filter(|&i| again(&self.targets[i])).collect();
-        let known: Vec<(Point3<f64>, bool)> = self.targets.iter().filter(|t| matches!(t.report.status, TargetStatus::Queued | TargetStatus::Active | TargetStatus::Missed { .. })).map(|t| (self.predicted_centre(t, obs.belt_counts), again(t))).collect();
+        let zone_px = 1.2 * s.belt.speed_m_s * s.detect_period_s * c.fx_px / depth_guess + 15.0;
+        let known: Vec<Point3<f64>> = self.targets.iter().filter(|t| t.report.status == TargetStatus::Queued || t.report.status == TargetStatus::Active).map(|t| self.predicted_centre(t, obs.belt_counts)).collect();
         let fresh: Vec<_> = blobs
             .into_iter()
             .filter(|b| {
-                let p = on_belt(b);
-                let along = along_px(b);
-                along >= -zone_px && known.iter().all(|(k, again)| (k.xy() - p.xy()).norm() >= SAME_PART_M || (*again && along.abs() <= CENTRAL_PX))
+                let along = (b.centroid_px[0] - c.cx_px) * d_img.x + (b.centroid_px[1] - c.cy_px) * d_img.y;
+                let ray = camera.rotation * Vector3::new((b.centroid_px[0] - c.cx_px) / c.fx_px, (b.centroid_px[1] - c.cy_px) / c.fy_px, 1.0);
+                let t = (s.belt.origin.z - camera.translation.z) / ray.z;
+                let on_belt = Point3::from(camera.translation.vector + ray * t);
+                along >= -zone_px && !known.iter().any(|k| (k.xy() - on_belt.xy()).norm() < SAME_PART_M)
             })
             .collect();
         if !fresh.is_empty() {
@@ -773,11 +609,6 @@ impl<'s> TrackingLoop<'s> {
             };
             let (found, _rejected) = s.detector.locate(&fresh, &camera, depth.as_ref());
             for d in found {
-                let central = {
-                    let (du, dv) = (d.centre_px[0] - c.cx_px, d.centre_px[1] - c.cy_px);
-                    (du * d_img.x + dv * d_img.y).abs() <= CENTRAL_PX
-                };
-                let redetected = self.targets.iter().position(|t| again(t) && (self.predicted_centre(t, obs.belt_counts).xy() - d.centre_base.xy()).norm() < SAME_PART_M);
                 let p = |v: &Point3<f64>| [v.x * 1e3, v.y * 1e3, v.z * 1e3];
                 let report = TargetReport {
                     part_type: s.detector.parts[d.part_type].name.clone(),
@@ -797,35 +628,11 @@ impl<'s> TrackingLoop<'s> {
                     released_s: None,
                     status: TargetStatus::Queued,
                 };
-                let target = Target { fix_grasp: d.grasp_base, fix_s: obs.time_s, detection: d, report, central, retaken: false };
-                match redetected {
-                    Some(i) => self.targets[i] = target,
-                    None => self.targets.push(target),
-                }
+                self.targets.push(Target { detection: d, report });
             }
-        }
-        // Those this look could take again have had their try (a part found now has not).
-        for i in tried {
-            self.targets[i].retaken = true;
         }
         self.vision_wall_s += started.elapsed().as_secs_f64();
         Ok(())
-    }
-
-    /// Whether target `i`, where the chase predicts it, lies wholly in the colour imager's view
-    /// now (its type's outline radius inside the image's border).
-    fn in_view(&self, i: usize, obs: &ArmObservation) -> bool {
-        let s = self.setup;
-        let t = &self.targets[i];
-        let centre = self.predicted_grasp(t, obs) - (t.detection.grasp_base - t.detection.centre_base);
-        let p = s.camera_in_base(&obs.joints_rad).inverse() * centre;
-        if p.z <= 1e-3 {
-            return false;
-        }
-        let c = &s.detector.color;
-        let radius = s.detector.parts[t.detection.part_type].template.outline.points.iter().map(|v| v.coords.norm()).fold(0.0, f64::max);
-        let (u, v, mu, mv) = (c.cx_px + c.fx_px * p.x / p.z, c.cy_px + c.fy_px * p.y / p.z, c.fx_px * radius / p.z + 2.0, c.fy_px * radius / p.z + 2.0);
-        u >= mu && u <= 2.0 * c.cx_px - mu && v >= mv && v <= 2.0 * c.cy_px - mv
     }
 
     /// Where a target's outline centre is now, by the belt encoder.
@@ -834,12 +641,12 @@ impl<'s> TrackingLoop<'s> {
     }
 
     /// Where a target's grasp point is now: by the encoder for conveyor tracking, by the nominal
-    /// speed and the time since its latest sighting for the PID chase (eq. 8).
+    /// speed and the time since the exposure for the PID chase (eq. 8).
     fn predicted_grasp(&self, t: &Target, obs: &ArmObservation) -> Point3<f64> {
         let b = &self.setup.belt;
         match self.setup.strategy {
             TrackingStrategy::Conveyor => t.detection.grasp_base + b.travel(t.report.detected_counts, obs.belt_counts),
-            TrackingStrategy::Pid => t.fix_grasp + b.direction * b.speed_m_s * (obs.time_s - t.fix_s),
+            TrackingStrategy::Pid => t.detection.grasp_base + b.direction * b.speed_m_s * (obs.time_s - t.report.detected_s),
         }
     }
 
@@ -925,7 +732,7 @@ impl<'s> TrackingLoop<'s> {
             if let Ok(line) = self.plan_line(&s.tool0_for_tip(&up), false) {
                 let mv_end = *line.joints.last().expect("a line has samples");
                 if let Ok(mv) = JointMove::plan(self.command, mv_end, &s.joint_limits) {
-                    self.phase = Phase::ToWait { mv, start_s: now, rise: true };
+                    self.phase = Phase::ToWait { mv, start_s: now };
                     return Ok(std::mem::replace(&mut self.phase, Phase::Waiting));
                 }
             }
@@ -1018,12 +825,6 @@ impl<'s> TrackingLoop<'s> {
     fn pid_tick(&mut self, target: usize, chase: Chase, mut pid: Pid, mut command: Point3<f64>, mut z_target: f64, mut matched_s: f64, obs: &ArmObservation, hw: &mut dyn ArmHardware) -> Result<Phase, ControlError> {
         let s = self.setup;
         let now = obs.time_s;
-        if matches!(chase, Chase::Match | Chase::Descend) && now + 1e-9 >= self.next_chase_poll_s {
-            self.next_chase_poll_s = now + s.chase_detect_period_s;
-            if self.in_view(target, obs) {
-                self.poll(obs, hw, View::Chase(target))?;
-            }
-        }
         let grasp = self.predicted_grasp(&self.targets[target], obs);
         if s.belt.along(&grasp) > s.belt.window_m[1] && chase == Chase::Match {
             return self.give_up(target, TargetStatus::Missed { reason: "the part left the reachable window before the arm matched it".into() }, hw, now);
@@ -1036,7 +837,7 @@ impl<'s> TrackingLoop<'s> {
             Chase::Match => {}
             Chase::Descend => z_target = (z_target - dz).max(bottom),
             Chase::Hold => z_target = bottom,
-            Chase::Lift => z_target = (z_target + PID_LIFT_SPEED_M_S * s.period_s).min(s.belt.origin.z + CARRY_HEIGHT_M),
+            Chase::Lift => z_target = (z_target + dz).min(s.belt.origin.z + CARRY_HEIGHT_M),
         }
         // The chase is in the belt's plane (§2.6: the height is not tracked): the PID drives x and
         // y on the measured error; the height is commanded straight, at most the tool's speed.
