@@ -199,3 +199,43 @@ fn check_with_a_scenario_reports_each_misfit_and_exits_1_and_validate_says_no_go
     assert_eq!(o.status.code(), Some(2), "{stderr}");
     assert!(stderr.contains("outline.length_mm") && stderr.contains("from 10 to 400") && !stderr.contains("panicked"), "{stderr}");
 }
+
+/// A frame that lies on the fixture's plate with less room than the place tolerance, or none, is a
+/// note with the numbers, not a fit: a placement the acceptance takes overhangs the plate.
+#[test]
+fn a_frame_with_less_room_on_the_fixture_than_the_place_tolerance_is_a_note_not_a_fit() {
+    let grasping = scenario("grasping-4x50.toml");
+    // frame-long: 158 mm on the 158 mm plate, no room at all; the tolerance is ±1.5 mm.
+    let long = aspect(&fit_of(&grasping, &frame("frame-long")), Aspect::Fixture).clone();
+    assert_eq!(long.severity, Severity::Note, "{}", long.message);
+    assert!(long.message.contains("only 0.00 mm to spare") && long.message.contains("overhangs it by up to 1.50 mm"), "{}", long.message);
+    // frame-rim: 156 mm, 1 mm each side.
+    let rim = aspect(&fit_of(&grasping, &frame("frame-rim")), Aspect::Fixture).clone();
+    assert_eq!(rim.severity, Severity::Note, "{}", rim.message);
+    assert!((number_after(&rim.message, "only") - 1.0).abs() < 0.01, "{}", rim.message);
+    // frame-a: 145.3 × 70.8 mm on 158 × 86 mm, (158 − 145.3) / 2 = 6.35 mm to spare.
+    let a = aspect(&fit_of(&grasping, &frame("frame-a")), Aspect::Fixture).clone();
+    assert_eq!(a.severity, Severity::Fits, "{}", a.message);
+    assert!((number_after(&a.message, "plate with") - 6.35).abs() < 0.01, "{}", a.message);
+}
+
+/// A no-go before any trial does not speak of the trials it never ran (it said "(200 trials)").
+#[test]
+fn a_no_go_before_any_trial_names_no_trial_count_and_says_none_ran() {
+    let manifest = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let out = tempfile::tempdir().unwrap();
+    let o = celltwin()
+        .arg("validate")
+        .arg(manifest.join("assets/frames/frame-long.toml"))
+        .arg("--scenario")
+        .arg(manifest.join("scenarios/grasping-4x50.toml"))
+        .arg("--out")
+        .arg(out.path())
+        .output()
+        .unwrap();
+    let (stdout, stderr) = (String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    assert_eq!(o.status.code(), Some(1), "{stdout}\n{stderr}");
+    let said = format!("{stdout}{stderr}");
+    assert!(!said.contains("200 trials") && !said.contains("trials)"), "no trial count on a no-go before the trials:\n{stdout}\n{stderr}");
+    assert!(stdout.contains("trials: none ran: the verdict was reached before physics") && stdout.contains("verdict: NO-GO"), "{stdout}");
+}

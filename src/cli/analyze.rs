@@ -166,7 +166,7 @@ pub fn run(args: &AnalyzeArgs) -> anyhow::Result<i32> {
     } else {
         print_summary(&source, &result, plan.as_ref(), mm_per_px);
         if let Some(f) = &fitted {
-            super::check::print_fit(f, &args.scenario.as_ref().map_or("the default scenario".to_string(), |p| p.display().to_string()));
+            super::check::print_fit(f, &args.scenario.as_ref().map_or("the default scenario".to_string(), |p| p.display().to_string()), &[]);
         }
     }
     Ok(match (&plan, &fitted) {

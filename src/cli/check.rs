@@ -6,7 +6,7 @@
 use std::path::PathBuf;
 
 use celltwin::control::changeover::check_turn_distinct;
-use celltwin::fit::{self, FitReport, Severity};
+use celltwin::fit::{self, FitCheck, FitReport, Severity};
 use celltwin::scenario::Scenario;
 use celltwin::scenario::dxf::DEFAULT_DXF_THICKNESS_MM;
 
@@ -67,13 +67,14 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<i32> {
     let (Some(scenario), Some(path)) = (scenario, &args.scenario) else { return Ok(0) };
     let plan = fit::nominal_plan(&scenario.spec, &m)?;
     let report = fit::check(&scenario.spec, &m, &plan, args.locate.method());
-    print_fit(&report, &path.display().to_string());
+    print_fit(&report, &path.display().to_string(), &[]);
     Ok(if report.fits() { 0 } else { 1 })
 }
 
-/// Print a fit report, one check a line, and its verdict.
-pub fn print_fit(report: &FitReport, cell: &str) {
-    for c in &report.checks {
+/// Print a fit report, one check a line (but those in `shown`, already printed for another plan),
+/// and its verdict.
+pub fn print_fit(report: &FitReport, cell: &str, shown: &[FitCheck]) {
+    for c in report.checks.iter().filter(|c| !shown.contains(c)) {
         let mark = match c.severity {
             Severity::Fits => "fits  ",
             Severity::Note => "note  ",

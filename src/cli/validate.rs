@@ -91,7 +91,8 @@ pub fn run(args: &ValidateArgs) -> anyhow::Result<i32> {
     let out = args.out.clone().unwrap_or_else(|| Path::new("out/validate").join(&model.name));
     clear_previous(&out)?;
     let locate = args.locate.method();
-    eprintln!("validate: {} in the cell of {} ({} trials) → {}", model.name, scenario.source.display(), args.trials, out.display());
+    // The trial count is said when the trials start: a misfit stops the validation before them.
+    eprintln!("validate: {} in the cell of {} → {}", model.name, scenario.source.display(), out.display());
 
     // Fit before physics, on the drawing.
     let nominal = fit::nominal_plan(&scenario.spec, &model)?;
@@ -113,6 +114,7 @@ pub fn run(args: &ValidateArgs) -> anyhow::Result<i32> {
             }
         }
         if setup_failure.is_none() && fits.iter().all(FitReport::fits) {
+            eprintln!("validate: {} closed-loop trials with the scenario's placement play", args.trials);
             trials = Some(run_trials(&scenario, &text, args, &out, Prepared { closed_loop: &closed_loop, setup: Arc::new(setup) })?);
         }
     }
@@ -184,9 +186,12 @@ fn run_trials(scenario: &Scenario, text: &str, args: &ValidateArgs, out: &Path, 
     Ok((records, point, stats.wall.as_secs_f64()))
 }
 
+/// The verdict on stdout: the fit checks (a later plan's only where they differ from the first's:
+/// most checks do not depend on the plan), the margin, the trials, go or no-go and why.
 fn print_verdict(input: &VerdictInput, d: &Decision, page: &Path) {
-    for f in input.fits {
-        super::check::print_fit(f, &format!("{} ({} plan)", input.scenario.source.display(), f.plan.source));
+    for (k, f) in input.fits.iter().enumerate() {
+        let shown = input.fits.first().filter(|_| k > 0).map(|first| &first.checks[..]).unwrap_or_default();
+        super::check::print_fit(f, &format!("{} ({} plan)", input.scenario.source.display(), f.plan.source), shown);
     }
     if let Some(m) = input.margin {
         println!("robustness margin: all four cups on material up to {:.2} mm of pick offset or {:.2}° of pick rotation", m.offset_mm, m.rotation_deg);
@@ -206,6 +211,8 @@ fn print_verdict(input: &VerdictInput, d: &Decision, page: &Path) {
         for (class, n) in &p.failures {
             println!("  failures: {class}: {n}");
         }
+    } else {
+        println!("trials: none ran: the verdict was reached before physics");
     }
     println!("verdict: {}", if d.go { "GO" } else { "NO-GO" });
     for r in &d.reasons {

@@ -310,16 +310,30 @@ fn largest_flat_turn(spec: &ScenarioFile, outline: &Polygon, play_deg: f64) -> f
         .fold(f64::INFINITY, f64::min)
 }
 
+/// The frame placed square on the fixture's plate: it fits with at least the acceptance's place
+/// tolerance to spare along each axis (every placement the acceptance takes then lies on the
+/// plate); less room, none, or an overhang is a note with the numbers.
 fn fixture(spec: &ScenarioFile, outline: &Polygon) -> FitCheck {
     // The fixture's plate has the pocket's size; the frame is placed square on its centre.
     let (hx, hy) = half_extent(outline, 0.0);
-    let over = (hx - spec.pallet.pocket_mm[0] * 0.5e-3).max(hy - spec.pallet.pocket_mm[1] * 0.5e-3) * 1e3;
+    let spare = (spec.pallet.pocket_mm[0] * 0.5e-3 - hx).min(spec.pallet.pocket_mm[1] * 0.5e-3 - hy) * 1e3;
     let [pl, pw] = spec.pallet.pocket_mm;
-    if over > 1e-6 {
-        FitCheck { aspect: Aspect::Fixture, severity: Severity::Note, message: format!("placed square the frame overhangs the fixture's {pl} × {pw} mm plate by {over:.2} mm") }
+    let tol = spec.acceptance.place_tolerance_mm;
+    let (severity, message) = if spare < -1e-6 {
+        (Severity::Note, format!("placed square the frame overhangs the fixture's {pl} × {pw} mm plate by {:.2} mm", -spare))
+    } else if spare < tol {
+        (
+            Severity::Note,
+            format!(
+                "placed square the frame lies on the fixture's {pl} × {pw} mm plate with only {:.2} mm to spare, less than the ±{tol} mm place tolerance: a placement within tolerance overhangs it by up to {:.2} mm",
+                spare.max(0.0),
+                tol - spare.max(0.0)
+            ),
+        )
     } else {
-        FitCheck { aspect: Aspect::Fixture, severity: Severity::Fits, message: format!("placed square the frame lies on the fixture's {pl} × {pw} mm plate with {:.2} mm to spare", (-over).max(0.0)) }
-    }
+        (Severity::Fits, format!("placed square the frame lies on the fixture's {pl} × {pw} mm plate with {spare:.2} mm to spare (the place tolerance is ±{tol} mm)"))
+    };
+    FitCheck { aspect: Aspect::Fixture, severity, message }
 }
 
 /// The frame's poses over the placement envelope at the loading station (the pallet against its
