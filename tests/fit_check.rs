@@ -238,4 +238,6 @@ fn a_no_go_before_any_trial_names_no_trial_count_and_says_none_ran() {
     let said = format!("{stdout}{stderr}");
     assert!(!said.contains("200 trials") && !said.contains("trials)"), "no trial count on a no-go before the trials:\n{stdout}\n{stderr}");
     assert!(stdout.contains("trials: none ran: the verdict was reached before physics") && stdout.contains("verdict: NO-GO"), "{stdout}");
+    let page = std::fs::read_to_string(out.path().join("verdict.html")).unwrap();
+    assert!(page.contains("no trial ran") && !page.contains("scenario as run"), "the page's scenario is not called the one that ran");
 }

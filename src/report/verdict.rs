@@ -126,7 +126,9 @@ pub fn verdict_html(input: &VerdictInput, decision: &Decision) -> Result<String,
         errors(&mut h, t);
         failures(&mut h, input, t)?;
     }
-    write!(h, "<h2>The cell</h2><details><summary>scenario as run</summary><pre>{}</pre></details>", escape(&toml::to_string(s).unwrap_or_default())).unwrap();
+    // Its `trials` is what would have run; on a no-go before physics none did.
+    let summary = if input.trials.is_some() { "scenario as run" } else { "scenario (no trial ran: the verdict was reached before physics)" };
+    write!(h, "<h2>The cell</h2><details><summary>{summary}</summary><pre>{}</pre></details>", escape(&toml::to_string(s).unwrap_or_default())).unwrap();
     h.push_str("</body></html>\n");
     Ok(h)
 }
