@@ -101,7 +101,7 @@ fn grasp_points(c: &mut Criterion) {
         let [pan, tilt] = spec.aim_at(&nalgebra::Point3::from(spot));
         head.point(pan, tilt);
         let (reference, after) = settled_views(&renderer, &head, &object, &mut rng).expect("render");
-        let regions = head.intrinsics.map(|k| attention_region(&k));
+        let regions = [attention_region(&reference[0]), attention_region(&reference[1])];
         let up = nominal_up(&head);
         let mut grasp = || grasp_from_views([&reference[0], &reference[1]], [&after[0], &after[1]], regions, &run.calibration, &up, &params).expect("a grasp");
         let name = format!("stereo/grasp_points_1600x1200_{}", family.name());

@@ -107,9 +107,10 @@ pub fn cell_head_spec() -> StereoHeadSpec {
 /// The table in front of the head (its top at z = 0).
 pub const TABLE: Table = Table { centre_m: [0.6, 0.0], size_m: [1.2, 1.2], top_z_m: 0.0, albedo: 0.8 };
 
-/// The ring of attention the pipeline watches in each image (a fixed fraction of the image).
-pub fn attention_region(k: &Intrinsics) -> Region {
-    let (w, h) = (k.width, k.height);
+/// The ring of attention the pipeline watches in an image (a fixed fraction of the image: it
+/// needs the image's size only, not the camera's true intrinsics).
+pub fn attention_region(image: &GrayImage) -> Region {
+    let (w, h) = image.dimensions();
     Region { x: w / 20, y: h / 10, width: w - w / 10, height: h - h / 10 - h / 40 }
 }
 
@@ -269,8 +270,8 @@ pub fn grasp_point_trial(renderer: &Renderer, head: &StereoHead, calibration: &S
     let release = object.pose * Point3::new(0.0, 0.0, object.shape.height());
     let approach_yaw = rng.random_range(-0.5..=0.5f64);
     let hand = Hand { release_m: [release.x, release.y, release.z], approach: [-approach_yaw.cos(), approach_yaw.sin()] };
-    let regions = head.intrinsics.map(|k| attention_region(&k));
     let reference = render_pair(renderer, head, &meshes.scene(object, None, None), rng)?;
+    let regions = [attention_region(&reference[0]), attention_region(&reference[1])];
     let mut watch = [0, 1].map(|s| Attention::new(reference[s].clone(), regions[s], params.segment.band_px, ChangeParams::default()));
     let up = nominal_up(head);
     let path: Vec<(Option<[f64; 2]>, bool)> = HAND_IN.iter().map(|p| (Some(*p), true)).chain(HAND_OUT.iter().map(|p| (Some(*p), false))).chain([(None, false), (None, false)]).collect();
